@@ -1,0 +1,75 @@
+//! The command line: one file per subcommand. Each returns the process exit
+//! code (0 clean, 2 when a sample failed without `--allow-failures`); errors
+//! (usage, I/O, broken configuration) also exit with 2, in `main.rs`.
+
+pub mod rescore;
+pub mod run;
+pub mod synth;
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+
+/// hortbench: reproducible benchmark runs of hand-held object reconstruction.
+#[derive(Parser, Debug)]
+#[command(name = "hortbench", version, about, long_about = None)]
+pub struct Cli {
+    /// The subcommand.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Score predictions on a dataset split (default: the built-in reference
+    /// predictors on the embedded synthetic benchmark).
+    Run(run::RunArgs),
+    /// Recompute scores at other F-score thresholds from a run's kept
+    /// distances, without new nearest-neighbour queries.
+    Rescore(rescore::RescoreArgs),
+    /// Write the synthetic benchmark to a folder.
+    Synth(synth::SynthArgs),
+}
+
+/// Runs the parsed command line; returns the exit code.
+pub fn dispatch(cli: Cli) -> crate::Result<i32> {
+    match cli.command {
+        Command::Run(a) => run::run(a),
+        Command::Rescore(a) => rescore::rescore(a),
+        Command::Synth(a) => synth::synth(a),
+    }
+}
+
+/// The cache folder: `--cache-dir`, else `$HORTBENCH_CACHE_DIR`, else
+/// `$XDG_CACHE_HOME/hortbench`, else `~/.cache/hortbench`, else `./.hortbench-cache`.
+pub fn cache_dir(flag: Option<PathBuf>) -> PathBuf {
+    if let Some(d) = flag {
+        return d;
+    }
+    let env = |k: &str| std::env::var_os(k).filter(|v| !v.is_empty()).map(PathBuf::from);
+    if let Some(d) = env("HORTBENCH_CACHE_DIR") {
+        return d;
+    }
+    if let Some(d) = env("XDG_CACHE_HOME") {
+        return d.join("hortbench");
+    }
+    if let Some(h) = env("HOME") {
+        return h.join(".cache").join("hortbench");
+    }
+    PathBuf::from(".hortbench-cache")
+}
+
+/// Parses a comma-separated list of F-score thresholds in mm into µm.
+pub fn parse_thresholds(list: &str) -> crate::Result<Vec<u32>> {
+    let mut v = Vec::new();
+    for part in list.split(',').filter(|s| !s.trim().is_empty()) {
+        let t = crate::metrics::parse_threshold_mm(part)?;
+        if !v.contains(&t) {
+            v.push(t);
+        }
+    }
+    if v.is_empty() {
+        return Err(crate::Error::Config("no F-score threshold given".into()));
+    }
+    Ok(v)
+}

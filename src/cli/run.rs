@@ -1,0 +1,328 @@
+//! `hortbench run`: load a split, score every method, write one run folder
+//! per method (`<out>/<dataset>-<split>/<method>/`) plus the combined tables,
+//! and print the table on stdout.
+
+use crate::datasets::{Dataset, layout, synth};
+use crate::eval::{EvalConfig, Job, evaluate};
+use crate::metrics::Metric;
+use crate::placement::PlacementOptions;
+use crate::predictors::builtin::{BuiltinOptions, NAMES};
+use crate::predictors::files::FilePredictions;
+use crate::predictors::{Predictor, by_name};
+use crate::report::manifest::{DatasetInfo, Manifest, MethodInfo, config_hash, protocol};
+use crate::report::store::{self, Appender};
+use crate::report::{Exporter, RunReport, latex::LatexTable, markdown::MarkdownTable, write_run_dir};
+use crate::{Error, Result};
+use clap::{Args, ValueEnum};
+use std::collections::{BTreeMap, BTreeSet};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+/// The datasets `run` can load.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum DatasetName {
+    /// The embedded synthetic benchmark (generated in the cache unless `--root`).
+    Synth,
+}
+
+/// Arguments of `hortbench run`.
+#[derive(Args, Debug, Clone)]
+pub struct RunArgs {
+    /// The dataset.
+    #[arg(long, value_enum, default_value_t = DatasetName::Synth)]
+    pub dataset: DatasetName,
+    /// The dataset root (synth: a folder written by `hortbench synth`).
+    #[arg(long)]
+    pub root: Option<PathBuf>,
+    /// Built-in predictors to score, comma-separated (gt, gt-noisy,
+    /// palm-sphere). Default: all of them, unless --predictions is given.
+    #[arg(long, value_delimiter = ',')]
+    pub predictor: Vec<String>,
+    /// A folder of per-sample predictions (`<id>.json` official HORT files,
+    /// or `<id>.ply` / `<id>.npy` camera-frame clouds).
+    #[arg(long)]
+    pub predictions: Option<PathBuf>,
+    /// Method name for --predictions (default: the folder name).
+    #[arg(long)]
+    pub method: Option<String>,
+    /// Run seed: every random draw derives from it and the sample id.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// GT surface samples per sample.
+    #[arg(long, default_value_t = 30_000)]
+    pub gt_points: usize,
+    /// Draws with replacement from each prediction.
+    #[arg(long, default_value_t = 30_000)]
+    pub pred_points: usize,
+    /// F-score thresholds in mm (multiples of 0.05 mm).
+    #[arg(long, default_value = "5,10")]
+    pub fscore_mm: String,
+    /// Output folder.
+    #[arg(long, default_value = "hortbench-runs")]
+    pub out: PathBuf,
+    /// Worker threads (default: one per core). Results do not depend on it.
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Exit 0 even when some samples are missing or invalid.
+    #[arg(long)]
+    pub allow_failures: bool,
+    /// Reuse the scored samples of an interrupted run with the same configuration.
+    #[arg(long)]
+    pub resume: bool,
+    /// Score only the first N split ids (a quick check; recorded in the manifest).
+    #[arg(long)]
+    pub limit: Option<usize>,
+    /// Cache folder (synth benchmark); see the README for the default.
+    #[arg(long)]
+    pub cache_dir: Option<PathBuf>,
+    /// Seed of the generated synth benchmark.
+    #[arg(long, default_value_t = synth::DEFAULT_SEED)]
+    pub synth_seed: u64,
+    /// Number of samples of the generated synth benchmark.
+    #[arg(long, default_value_t = synth::DEFAULT_COUNT)]
+    pub synth_count: usize,
+    /// Points per built-in prediction (HORT outputs 16,384).
+    #[arg(long, default_value_t = 16_384)]
+    pub builtin_points: usize,
+    /// σ of gt-noisy (mm).
+    #[arg(long, default_value_t = 2.0)]
+    pub noise_mm: f64,
+    /// Radius of palm-sphere (mm).
+    #[arg(long, default_value_t = 40.0)]
+    pub sphere_radius_mm: f64,
+    /// Un-mirror left-hand predictions (the official scorer does not).
+    #[arg(long)]
+    pub fix_left_mirror: bool,
+    /// Write each placed prediction as `clouds/<id>_pred.ply` in the run folder.
+    #[arg(long)]
+    pub save_clouds: bool,
+    /// No progress bar and no notes on stderr.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// What a finished `run` produced.
+pub struct RunOutcome {
+    /// One report per method.
+    pub reports: Vec<RunReport>,
+    /// The run folder of each method.
+    pub dirs: Vec<PathBuf>,
+    /// The combined Markdown table.
+    pub table: String,
+}
+
+fn load_dataset(a: &RunArgs) -> Result<(Dataset, BTreeMap<String, String>)> {
+    match a.dataset {
+        DatasetName::Synth => {
+            let (root, generator) = match &a.root {
+                Some(r) => (r.clone(), BTreeMap::from([("source".to_string(), "--root".to_string())])),
+                None => {
+                    let cache = super::cache_dir(a.cache_dir.clone());
+                    let root = synth::ensure(&cache, a.synth_seed, a.synth_count)?;
+                    let g = BTreeMap::from([
+                        ("generator_version".to_string(), synth::GENERATOR_VERSION.to_string()),
+                        ("seed".to_string(), a.synth_seed.to_string()),
+                        ("count".to_string(), a.synth_count.to_string()),
+                    ]);
+                    (root, g)
+                }
+            };
+            Ok((layout::load(&root, &synth::layout())?, generator))
+        }
+    }
+}
+
+fn predictors(a: &RunArgs) -> Result<Vec<Box<dyn Predictor>>> {
+    let opts = BuiltinOptions { points: a.builtin_points, noise_mm: a.noise_mm, sphere_radius_mm: a.sphere_radius_mm };
+    let mut out: Vec<Box<dyn Predictor>> = Vec::new();
+    if let Some(dir) = &a.predictions {
+        out.push(Box::new(FilePredictions::open(dir, a.method.clone())?));
+    }
+    let names: Vec<String> = if a.predictor.is_empty() && a.predictions.is_none() {
+        NAMES.iter().map(|s| s.to_string()).collect()
+    } else {
+        a.predictor.clone()
+    };
+    for n in names {
+        out.push(by_name(n.trim(), &opts)?);
+    }
+    let mut seen = BTreeSet::new();
+    for p in &out {
+        let name = p.name();
+        crate::datasets::split::validate_id(&name).map_err(|m| Error::Config(format!("method name: {m}")))?;
+        if !seen.insert(name.clone()) {
+            return Err(Error::Config(format!("method `{name}` is given twice")));
+        }
+    }
+    Ok(out)
+}
+
+/// Runs `hortbench run` and writes its files; returns what it wrote.
+pub fn execute(a: &RunArgs) -> Result<RunOutcome> {
+    if a.gt_points == 0 || a.pred_points == 0 || a.builtin_points == 0 {
+        return Err(Error::Config("--gt-points, --pred-points and --builtin-points must be at least 1".into()));
+    }
+    if a.seed > i64::MAX as u64 {
+        return Err(Error::Config(format!("--seed must be at most {}", i64::MAX)));
+    }
+    let thresholds = super::parse_thresholds(&a.fscore_mm)?;
+    let metrics = Metric::standard(&thresholds);
+    let preds = predictors(a)?;
+    let (mut dataset, generator) = load_dataset(a)?;
+    if let Some(n) = a.limit {
+        dataset.records.truncate(n);
+        let ids: Vec<String> = dataset.records.iter().map(|r| r.id.clone()).collect();
+        dataset.split = format!("{}-first{}", dataset.split, ids.len());
+        dataset.split_hash = crate::datasets::split::split_hash(&ids);
+    }
+    let cfg = EvalConfig {
+        seed: a.seed,
+        gt_points: a.gt_points,
+        pred_points: a.pred_points,
+        placement: PlacementOptions { fix_left_mirror: a.fix_left_mirror },
+    };
+    let dinfo = DatasetInfo {
+        name: dataset.name.clone(),
+        split: dataset.split.clone(),
+        root: dataset.root.display().to_string(),
+        annotation_file: dataset.annotation_file.display().to_string(),
+        split_file: dataset.split_file.display().to_string(),
+        split_hash: dataset.split_hash.clone(),
+        samples: dataset.records.len(),
+        generator,
+    };
+    let base = a.out.join(format!("{}-{}", dataset.name, dataset.split));
+    let split_ids: BTreeSet<&str> = dataset.records.iter().map(|r| r.id.as_str()).collect();
+    let mut manifests = Vec::new();
+    let mut jobs = Vec::new();
+    let mut appenders = Vec::new();
+    for p in &preds {
+        let method = MethodInfo { name: p.name(), params: p.params() };
+        let hash = config_hash(&cfg, &method, &dinfo);
+        let dir = base.join(&method.name);
+        let store_path = dir.join(store::FILE_NAME);
+        let done = if a.resume { store::read_for_resume(&store_path, &hash)? } else { BTreeMap::new() };
+        if !a.quiet && a.resume {
+            eprintln!("{}: resuming with {} scored samples", method.name, done.len());
+        }
+        if !a.resume && store_path.exists() {
+            std::fs::remove_file(&store_path).map_err(|e| Error::io(&store_path, e))?;
+        }
+        let clouds_dir = a.save_clouds.then(|| dir.join("clouds"));
+        if let Some(c) = &clouds_dir {
+            std::fs::create_dir_all(c).map_err(|e| Error::io(c, e))?;
+        }
+        appenders.push(Appender::open(&store_path, &hash)?);
+        let extra = match &a.predictions {
+            Some(d) if method.name == preds[0].name() => FilePredictions::open(d, None)?.extra_ids(&split_ids),
+            _ => Vec::new(),
+        };
+        if !a.quiet && !extra.is_empty() {
+            eprintln!("{}: {} prediction files have no split id and are ignored (listed in run.toml)", method.name, extra.len());
+        }
+        manifests.push(Manifest {
+            hortbench_version: crate::VERSION.into(),
+            git_revision: crate::GIT_REVISION.into(),
+            config_hash: hash,
+            eval: cfg.clone(),
+            fscore_thresholds_mm: thresholds.iter().map(|&t| t as f64 / 1000.0).collect(),
+            method,
+            dataset: dinfo.clone(),
+            protocol: protocol(),
+            extra_predictions: extra,
+        });
+        jobs.push(Job { predictor: p.as_ref(), done, clouds_dir });
+    }
+
+    let bar = if !a.quiet && std::io::stderr().is_terminal() {
+        let b = indicatif::ProgressBar::new(dataset.records.len() as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{prefix} [{bar:40}] {pos}/{len} samples, {elapsed} elapsed, eta {eta}")
+                .expect("valid template")
+                .progress_chars("=> "),
+        );
+        b.set_prefix(format!("scoring {}", dataset.name));
+        b
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let append_errors = std::sync::Mutex::new(Vec::new());
+    let on_result = |k: usize, r: &crate::eval::SampleResult| {
+        if let Err(e) = appenders[k].append(r) {
+            append_errors.lock().expect("lock").push(e.to_string());
+        }
+    };
+    let on_sample = || bar.inc(1);
+    let pool = {
+        let mut b = rayon::ThreadPoolBuilder::new();
+        if let Some(t) = a.threads {
+            b = b.num_threads(t.max(1));
+        }
+        b.build().map_err(|e| Error::Config(format!("thread pool: {e}")))?
+    };
+    let results = pool.install(|| evaluate(&dataset, &cfg, &jobs, &on_result, &on_sample));
+    bar.finish_and_clear();
+    if let Some(e) = append_errors.into_inner().expect("lock").first() {
+        return Err(Error::Config(format!("could not keep results: {e}")));
+    }
+    drop(appenders);
+
+    let mut reports = Vec::new();
+    let mut dirs = Vec::new();
+    for ((p, results), manifest) in preds.iter().zip(results).zip(manifests) {
+        let report = RunReport {
+            method: p.name(),
+            dataset: dataset.name.clone(),
+            split: dataset.split.clone(),
+            metrics: metrics.clone(),
+            results,
+            extra_predictions: manifest.extra_predictions.clone(),
+            manifest,
+        };
+        let dir = base.join(&report.method);
+        write_run_dir(&dir, &report)?;
+        reports.push(report);
+        dirs.push(dir);
+    }
+    let refs: Vec<&RunReport> = reports.iter().collect();
+    let table = String::from_utf8(MarkdownTable.render(&refs)?).expect("tables are UTF-8");
+    crate::error::write_file_atomic(&base.join("table.md"), table.as_bytes())?;
+    crate::error::write_file_atomic(&base.join("table.tex"), &LatexTable.render(&refs)?)?;
+    Ok(RunOutcome { reports, dirs, table })
+}
+
+/// Prints the failures of a run on stderr (at most `limit` lines per method).
+pub fn report_failures(reports: &[RunReport], limit: usize) {
+    for r in reports {
+        let failed: Vec<_> = r.results.iter().filter(|x| x.status != crate::eval::Status::Ok).collect();
+        if failed.is_empty() {
+            continue;
+        }
+        eprintln!("{}: {} of {} samples not scored:", r.method, failed.len(), r.results.len());
+        for f in failed.iter().take(limit) {
+            eprintln!("  {} {}: {}", f.id, f.status.as_str(), f.reason);
+        }
+        if failed.len() > limit {
+            eprintln!("  … and {} more (see per_sample.csv)", failed.len() - limit);
+        }
+    }
+}
+
+/// Runs `hortbench run` from the command line.
+pub fn run(a: RunArgs) -> Result<i32> {
+    let out = execute(&a)?;
+    print!("{}", out.table);
+    if !a.quiet {
+        for d in &out.dirs {
+            eprintln!("wrote {}", d.display());
+        }
+    }
+    report_failures(&out.reports, 10);
+    let failed = out.reports.iter().any(RunReport::has_failures);
+    Ok(if failed && !a.allow_failures { 2 } else { 0 })
+}
+
+/// The run folder of `method` under `out` for a dataset split.
+pub fn run_dir(out: &Path, dataset: &str, split: &str, method: &str) -> PathBuf {
+    out.join(format!("{dataset}-{split}")).join(method)
+}

@@ -1,0 +1,229 @@
+//! The per-sample pipeline: record → prediction → placement → sampling →
+//! distances, run in parallel over samples (rayon) with results that depend
+//! only on the configuration and the sample, never on thread count or order.
+//!
+//! For each sample the GT mesh is read and sampled once (stream
+//! `gt-surface`) and its kd-tree built once; every predictor is then scored
+//! against the same GT samples. The prediction is resampled with replacement
+//! (stream `pred-resample`, the same for every method, so identical
+//! predictions get identical scores).
+
+use crate::datasets::{Dataset, Record};
+use crate::formats::read_mesh;
+use crate::geometry::nearest::CloudIndex;
+use crate::geometry::sampler::{resample_counts, sample_surface};
+use crate::geometry::vecmath::{norm, sub, translation_of};
+use crate::geometry::TriMesh;
+use crate::metrics::distances::{self, DistanceSummary};
+use crate::placement::{PlacementOptions, place};
+use crate::predictors::Predictor;
+use crate::rng::Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+/// The outcome of one sample.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Status {
+    /// Scored.
+    Ok,
+    /// No prediction for this split id.
+    Missing,
+    /// A prediction or GT file that cannot be scored (the reason says why).
+    Invalid,
+}
+
+impl Status {
+    /// The name written in reports.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Status::Ok => "ok",
+            Status::Missing => "missing",
+            Status::Invalid => "invalid",
+        }
+    }
+}
+
+/// Why a sample could not be scored.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SampleFailure {
+    /// `Missing` or `Invalid`.
+    pub status: Status,
+    /// A message naming the file and field.
+    pub reason: String,
+}
+
+impl SampleFailure {
+    /// A failure with a status and a reason.
+    pub fn new(status: Status, reason: impl Into<String>) -> Self {
+        SampleFailure { status, reason: reason.into() }
+    }
+}
+
+/// Everything the scores of one sample are computed from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SampleResult {
+    /// The sample id.
+    pub id: String,
+    /// The outcome.
+    pub status: Status,
+    /// Empty when `ok`.
+    pub reason: String,
+    /// Points in the prediction before resampling.
+    pub n_pred_points: Option<usize>,
+    /// Object-centre error (mm), for predictions with an object origin.
+    pub center_error_mm: Option<f64>,
+    /// The kept distance summary (`None` unless `ok`).
+    pub distances: Option<DistanceSummary>,
+}
+
+impl SampleResult {
+    fn failed(id: &str, f: SampleFailure) -> Self {
+        // One line per reason: reports are line-oriented.
+        let reason = f.reason.split_whitespace().collect::<Vec<_>>().join(" ");
+        SampleResult { id: id.to_string(), status: f.status, reason, n_pred_points: None, center_error_mm: None, distances: None }
+    }
+}
+
+/// The configuration that determines every number of a run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EvalConfig {
+    /// The run seed.
+    pub seed: u64,
+    /// GT surface samples per sample (official: 30,000).
+    pub gt_points: usize,
+    /// Draws with replacement from the prediction (official: 30,000).
+    pub pred_points: usize,
+    /// Placement options.
+    pub placement: PlacementOptions,
+}
+
+impl Default for EvalConfig {
+    fn default() -> Self {
+        EvalConfig { seed: 0, gt_points: 30_000, pred_points: 30_000, placement: PlacementOptions::default() }
+    }
+}
+
+/// One method to score, with the results a previous interrupted run already
+/// computed for it (by sample id).
+pub struct Job<'a> {
+    /// The predictor.
+    pub predictor: &'a dyn Predictor,
+    /// Results to reuse instead of recomputing.
+    pub done: BTreeMap<String, SampleResult>,
+    /// Where to write the placed clouds for inspection (`<id>_pred.ply`), if anywhere.
+    pub clouds_dir: Option<PathBuf>,
+}
+
+/// The GT side of one sample: mesh, samples and their kd-tree.
+pub struct GtSide {
+    /// The GT mesh in the camera frame.
+    pub mesh: TriMesh,
+    /// The indexed GT surface samples.
+    pub index: CloudIndex,
+}
+
+/// Reads, checks and samples the GT mesh of a record.
+pub fn gt_side(record: &Record, cfg: &EvalConfig) -> Result<GtSide, SampleFailure> {
+    let invalid = |m: String| SampleFailure::new(Status::Invalid, format!("GT mesh: {m}"));
+    let mut mesh = read_mesh(&record.gt_mesh).map_err(|e| invalid(e.to_string()))?;
+    if let Some(m) = &record.gt_mesh_to_camera {
+        // A rigid map commutes with area-weighted sampling, so transforming the
+        // mesh first equals the official "sample, then transform".
+        mesh = mesh.transformed(m);
+    }
+    mesh.validate().map_err(|m| invalid(format!("{}: {m}", record.gt_mesh.display())))?;
+    Ok(gt_side_of_mesh(mesh, &record.id, cfg))
+}
+
+/// Samples a valid GT mesh (stream `gt-surface` of `id`) and indexes the samples.
+pub fn gt_side_of_mesh(mesh: TriMesh, id: &str, cfg: &EvalConfig) -> GtSide {
+    let mut rng = Rng::for_stream(cfg.seed, "gt-surface", id);
+    let samples = sample_surface(&mesh, cfg.gt_points, &mut rng);
+    GtSide { mesh, index: CloudIndex::build(samples) }
+}
+
+/// Resamples a placed (camera-frame, non-empty) cloud with replacement
+/// (stream `pred-resample` of `id`) and measures it against the GT side.
+pub fn distances_of_cloud(points: &[[f32; 3]], gt: &GtSide, id: &str, cfg: &EvalConfig) -> DistanceSummary {
+    let mut rng = Rng::for_stream(cfg.seed, "pred-resample", id);
+    let counts = resample_counts(points.len(), cfg.pred_points, &mut rng);
+    let mut unique = Vec::new();
+    let mut weights = Vec::new();
+    for (p, &c) in points.iter().zip(&counts) {
+        if c > 0 {
+            unique.push(*p);
+            weights.push(c);
+        }
+    }
+    distances::compute(&gt.index, unique, &weights)
+}
+
+/// Scores one predictor on one record against its GT side.
+pub fn score_one(record: &Record, gt: &GtSide, job: &Job<'_>, cfg: &EvalConfig) -> SampleResult {
+    let pred = match job.predictor.predict(record, &gt.mesh, cfg.seed) {
+        Ok(p) => p,
+        Err(f) => return SampleResult::failed(&record.id, f),
+    };
+    let placed = match place(&pred, record, cfg.placement) {
+        Ok(p) => p,
+        Err(m) => return SampleResult::failed(&record.id, SampleFailure::new(Status::Invalid, m)),
+    };
+    if let Some(dir) = &job.clouds_dir {
+        let path = dir.join(format!("{}_pred.ply", record.id));
+        if let Err(e) = crate::formats::ply::write_points(&path, &placed.points, None) {
+            eprintln!("warning: {e}");
+        }
+    }
+    let n_source = placed.points.len();
+    let d = distances_of_cloud(&placed.points, gt, &record.id, cfg);
+    let center_error_mm = placed.center.map(|c| norm(sub(c, translation_of(&record.obj_transform))) * 1000.0);
+    SampleResult { id: record.id.clone(), status: Status::Ok, reason: String::new(), n_pred_points: Some(n_source), center_error_mm, distances: Some(d) }
+}
+
+/// Scores every job on every record of `dataset`. Returns, per job, one
+/// result per record in record (id) order. `on_result(job_index, result)` is
+/// called (from worker threads) for every newly computed result, and
+/// `on_sample()` once per finished sample.
+pub fn evaluate(
+    dataset: &Dataset,
+    cfg: &EvalConfig,
+    jobs: &[Job<'_>],
+    on_result: &(dyn Fn(usize, &SampleResult) + Sync),
+    on_sample: &(dyn Fn() + Sync),
+) -> Vec<Vec<SampleResult>> {
+    let per_record: Vec<Vec<SampleResult>> = dataset
+        .records
+        .par_iter()
+        .map(|record| {
+            let mut out: Vec<Option<SampleResult>> = jobs.iter().map(|j| j.done.get(&record.id).cloned()).collect();
+            if out.iter().any(Option::is_none) {
+                match gt_side(record, cfg) {
+                    Ok(gt) => {
+                        for (k, job) in jobs.iter().enumerate() {
+                            if out[k].is_none() {
+                                let r = score_one(record, &gt, job, cfg);
+                                on_result(k, &r);
+                                out[k] = Some(r);
+                            }
+                        }
+                    }
+                    Err(f) => {
+                        for (k, slot) in out.iter_mut().enumerate() {
+                            if slot.is_none() {
+                                let r = SampleResult::failed(&record.id, f.clone());
+                                on_result(k, &r);
+                                *slot = Some(r);
+                            }
+                        }
+                    }
+                }
+            }
+            on_sample();
+            out.into_iter().map(|r| r.expect("every job has a result")).collect()
+        })
+        .collect();
+    (0..jobs.len()).map(|k| per_record.iter().map(|r| r[k].clone()).collect()).collect()
+}

@@ -1,0 +1,27 @@
+//! Readers and writers of the on-disk formats hortbench touches: OBJ and PLY
+//! meshes, PLY / NPY point clouds, and the official HORT per-sample
+//! prediction JSON. Each reader names the file in its errors.
+
+pub mod hort_json;
+pub mod jsonv;
+pub mod npy;
+pub mod obj;
+pub mod ply;
+
+use crate::geometry::TriMesh;
+use crate::{Error, Result};
+use std::path::Path;
+
+/// Reads a triangle mesh from an `.obj` or `.ply` file (by extension).
+pub fn read_mesh(path: &Path) -> Result<TriMesh> {
+    match extension(path).as_str() {
+        "obj" => obj::read_mesh(path),
+        "ply" => ply::read_mesh(path),
+        other => Err(Error::format(path, format!("unsupported mesh extension `.{other}` (expected .obj or .ply)"))),
+    }
+}
+
+/// The lower-case extension of `path` ("" when it has none).
+pub fn extension(path: &Path) -> String {
+    path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase()
+}

@@ -1,0 +1,51 @@
+//! Wavefront OBJ meshes: reading through `tobj` (positions and triangulated
+//! faces of every object in the file, welded by position index) and a plain
+//! `v`/`f` writer whose numbers round-trip exactly.
+
+use crate::geometry::TriMesh;
+use crate::{Error, Result};
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// Reads every object of an OBJ file into one mesh.
+pub fn read_mesh(path: &Path) -> Result<TriMesh> {
+    let opts = tobj::LoadOptions { triangulate: true, single_index: false, ..Default::default() };
+    let (models, _materials) = tobj::load_obj(path, &opts).map_err(|e| match e {
+        tobj::LoadError::OpenFileFailed => Error::io(path, std::io::Error::new(std::io::ErrorKind::NotFound, "cannot open file")),
+        other => Error::format(path, format!("invalid OBJ: {other}")),
+    })?;
+    let mut mesh = TriMesh::default();
+    for m in &models {
+        let pos = &m.mesh.positions;
+        if pos.len() % 3 != 0 {
+            return Err(Error::format(path, format!("object `{}` has a partial vertex", m.name)));
+        }
+        let part = TriMesh {
+            vertices: pos.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
+            faces: m.mesh.indices.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
+        };
+        mesh.append(&part);
+    }
+    // tobj drops vertices that no face uses, so a face-less file reads as empty.
+    if mesh.faces.is_empty() {
+        return Err(Error::format(path, "OBJ has no faces"));
+    }
+    Ok(mesh)
+}
+
+/// The OBJ text of a mesh (`v` lines with shortest round-trip numbers, 1-based `f` lines).
+pub fn mesh_to_string(mesh: &TriMesh) -> String {
+    let mut s = String::with_capacity(mesh.vertices.len() * 60 + mesh.faces.len() * 24);
+    for v in &mesh.vertices {
+        let _ = writeln!(s, "v {:?} {:?} {:?}", v[0], v[1], v[2]);
+    }
+    for f in &mesh.faces {
+        let _ = writeln!(s, "f {} {} {}", f[0] + 1, f[1] + 1, f[2] + 1);
+    }
+    s
+}
+
+/// Writes a mesh as OBJ (atomically).
+pub fn write_mesh(path: &Path, mesh: &TriMesh) -> Result<()> {
+    crate::error::write_file_atomic(path, mesh_to_string(mesh).as_bytes())
+}

@@ -1,0 +1,79 @@
+//! The cheap stage: scores from distance summaries, and their reduction over
+//! a split (mean and median over the samples that have a value; samples that
+//! failed are counted, never averaged in).
+
+use super::Metric;
+use super::distances::DistanceSummary;
+
+/// The F-score 2PR/(P+R+1e-6) at `threshold_um`, as the official scorer
+/// computes it.
+pub fn fscore(d: &DistanceSummary, threshold_um: u32) -> f64 {
+    let p = d.pred_to_gt.fraction_below(threshold_um);
+    let r = d.gt_to_pred.fraction_below(threshold_um);
+    2.0 * p * r / (p + r + 1e-6)
+}
+
+/// The Chamfer distance in m²: the sum of the two directional means of squared distances.
+pub fn chamfer_m2(d: &DistanceSummary) -> f64 {
+    d.pred_to_gt.mean_sq_m2 + d.gt_to_pred.mean_sq_m2
+}
+
+/// The value of `metric` for one sample (`None` when it does not apply).
+pub fn value(metric: Metric, d: &DistanceSummary, center_error_mm: Option<f64>) -> Option<f64> {
+    match metric {
+        Metric::FScore { threshold_um } => Some(fscore(d, threshold_um)),
+        Metric::ChamferCm2 => Some(chamfer_m2(d) * 1e4),
+        Metric::ChamferX1000M2 => Some(chamfer_m2(d) * 1e3),
+        Metric::CenterErrorMm => center_error_mm,
+    }
+}
+
+/// Mean, median and count of the finite values.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Reduced {
+    /// Arithmetic mean (NaN when there are no values).
+    pub mean: f64,
+    /// Median (mean of the two middle values for an even count).
+    pub median: f64,
+    /// Number of values reduced.
+    pub count: usize,
+}
+
+/// Reduces values in the given order (the caller sorts samples by id, so the
+/// sum is deterministic).
+pub fn reduce(values: &[f64]) -> Reduced {
+    let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return Reduced { mean: f64::NAN, median: f64::NAN, count: 0 };
+    }
+    let mean = v.iter().sum::<f64>() / v.len() as f64;
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    let median = if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) };
+    Reduced { mean, median, count: n }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::metrics::distances::DirectionSummary;
+
+    #[test]
+    fn perfect_and_empty_overlap() {
+        let near = DirectionSummary::from_sq(&[0.0; 10], None);
+        let far = DirectionSummary::from_sq(&[1.0; 10], None);
+        let d = DistanceSummary { pred_to_gt: near.clone(), gt_to_pred: near };
+        assert!((fscore(&d, 5000) - 2.0 / (2.0 + 1e-6)).abs() < 1e-15);
+        let d = DistanceSummary { pred_to_gt: far.clone(), gt_to_pred: far };
+        assert_eq!(fscore(&d, 5000), 0.0);
+        assert_eq!(chamfer_m2(&d), 2.0);
+    }
+
+    #[test]
+    fn reduction_skips_non_finite() {
+        let r = reduce(&[1.0, f64::NAN, 3.0, 2.0, f64::INFINITY]);
+        assert_eq!(r, Reduced { mean: 2.0, median: 2.0, count: 3 });
+        assert_eq!(reduce(&[1.0, 4.0]).median, 2.5);
+        assert_eq!(reduce(&[]).count, 0);
+    }
+}

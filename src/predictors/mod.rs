@@ -1,0 +1,40 @@
+//! Predictions: one trait ([`Predictor`]), many sources — the built-in
+//! reference predictors ([`builtin`]) and per-sample prediction files
+//! ([`files`]). Later sources (the candle HORT model, imported baselines)
+//! implement the same trait.
+
+pub mod builtin;
+pub mod files;
+
+use crate::datasets::Record;
+use crate::eval::SampleFailure;
+use crate::geometry::TriMesh;
+use crate::placement::PredictedCloud;
+use std::collections::BTreeMap;
+
+/// A source of predictions for records.
+pub trait Predictor: Send + Sync {
+    /// The method name used in reports and as the run folder name.
+    fn name(&self) -> String;
+    /// The predictor's parameters, recorded in the run manifest.
+    fn params(&self) -> BTreeMap<String, String>;
+    /// The prediction for one record. `gt_mesh` is the sample's GT object mesh
+    /// in the camera frame (used only by the GT-based reference predictors);
+    /// `run_seed` seeds any randomness through [`crate::rng::Rng::for_stream`].
+    fn predict(&self, record: &Record, gt_mesh: &TriMesh, run_seed: u64) -> Result<PredictedCloud, SampleFailure>;
+}
+
+/// Builds a predictor from its name on the command line.
+pub fn by_name(name: &str, opts: &builtin::BuiltinOptions) -> crate::Result<Box<dyn Predictor>> {
+    Ok(match name {
+        "gt" => Box::new(builtin::GtSurface { points: opts.points }),
+        "gt-noisy" => Box::new(builtin::GtNoisy { points: opts.points, sigma_mm: opts.noise_mm }),
+        "palm-sphere" => Box::new(builtin::PalmSphere { points: opts.points, radius_mm: opts.sphere_radius_mm }),
+        other => {
+            return Err(crate::Error::Config(format!(
+                "unknown predictor `{other}` (built-in: {}); use --predictions DIR for files",
+                builtin::NAMES.join(", ")
+            )));
+        }
+    })
+}

@@ -1,0 +1,116 @@
+//! `run.toml`: the fully resolved configuration of a run and where its inputs
+//! came from (hortbench version and git revision, seed, dataset, split and
+//! its hash, method and parameters, protocol choices). Thread count and
+//! timestamps are deliberately absent: the same configuration gives the same
+//! bytes in every report file at any thread count.
+
+use super::{Exporter, RunReport};
+use crate::eval::EvalConfig;
+use crate::{Error, Result};
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// The manifest of one run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    /// hortbench version.
+    pub hortbench_version: String,
+    /// git revision of the build.
+    pub git_revision: String,
+    /// Hash of everything that determines the kept distances (see [`config_hash`]).
+    pub config_hash: String,
+    /// The scoring configuration.
+    pub eval: EvalConfig,
+    /// F-score thresholds reported (mm).
+    pub fscore_thresholds_mm: Vec<f64>,
+    /// The method.
+    pub method: MethodInfo,
+    /// The dataset split.
+    pub dataset: DatasetInfo,
+    /// The protocol choices, in words.
+    pub protocol: BTreeMap<String, String>,
+    /// Prediction files whose id is not in the split (ignored).
+    pub extra_predictions: Vec<String>,
+}
+
+/// The method of a run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MethodInfo {
+    /// Method name.
+    pub name: String,
+    /// Its parameters.
+    pub params: BTreeMap<String, String>,
+}
+
+/// The dataset split of a run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DatasetInfo {
+    /// Dataset name.
+    pub name: String,
+    /// Split name.
+    pub split: String,
+    /// Dataset root.
+    pub root: String,
+    /// Annotation file.
+    pub annotation_file: String,
+    /// Split file.
+    pub split_file: String,
+    /// sha256 of the sorted split ids.
+    pub split_hash: String,
+    /// Number of split ids.
+    pub samples: usize,
+    /// Generator parameters for generated datasets (`synth`).
+    pub generator: BTreeMap<String, String>,
+}
+
+/// The protocol choices recorded in every manifest.
+pub fn protocol() -> BTreeMap<String, String> {
+    BTreeMap::from([
+        ("placement".into(), "R*pointclouds_up + R*objtrans + GT palm (R = cam_extr); camera-frame clouds as is; no ICP, no scale".into()),
+        ("gt_sampling".into(), format!("area-weighted surface sampling, trimesh sample_surface rule, hortbench sampler v{}", crate::geometry::sampler::SURFACE_SAMPLER_VERSION)),
+        ("pred_resampling".into(), "draws with replacement from the placed prediction".into()),
+        ("nearest_neighbour".into(), "exact kd-tree (kiddo), f32 search, f64 distances".into()),
+        ("distance_histogram".into(), format!("{} um bins up to {} mm", crate::metrics::distances::BIN_UM, crate::metrics::distances::MAX_UM / 1000)),
+        ("reduction".into(), "mean (and median) over scored samples; failed samples counted, not averaged".into()),
+        ("rng".into(), "xoshiro256++ per (seed, stream, sample id)".into()),
+    ])
+}
+
+/// Hash of what determines the kept distances: version, scoring config,
+/// method and parameters, dataset and split hash.
+pub fn config_hash(eval: &EvalConfig, method: &MethodInfo, dataset: &DatasetInfo) -> String {
+    let key = serde_json::json!({
+        "version": crate::VERSION,
+        "sampler": crate::geometry::sampler::SURFACE_SAMPLER_VERSION,
+        "eval": eval,
+        "method": method,
+        "dataset": { "name": dataset.name, "split": dataset.split, "root": dataset.root, "split_hash": dataset.split_hash },
+    });
+    let mut h = Sha256::new();
+    h.update(key.to_string().as_bytes());
+    crate::datasets::split::hex(&h.finalize()[..16])
+}
+
+/// The manifest exporter.
+pub struct ManifestToml;
+
+impl Exporter for ManifestToml {
+    fn file_name(&self) -> &'static str {
+        "run.toml"
+    }
+
+    fn render(&self, runs: &[&RunReport]) -> Result<Vec<u8>> {
+        let m = &runs.first().ok_or_else(|| Error::Config("no run to write".into()))?.manifest;
+        let text = toml::to_string(m).map_err(|e| Error::Report { path: "run.toml".into(), msg: e.to_string() })?;
+        Ok(format!("# hortbench run manifest\n{text}").into_bytes())
+    }
+}
+
+/// Reads a run manifest.
+pub fn read(path: &Path) -> Result<Manifest> {
+    let bytes = crate::error::read_file(path)?;
+    let text = String::from_utf8(bytes).map_err(|_| Error::format(path, "not UTF-8"))?;
+    toml::from_str(&text).map_err(|e| Error::format(path, format!("invalid run manifest: {e}")))
+}

@@ -1,0 +1,152 @@
+//! Reports: a run's per-sample rows and summary, written by one exporter per
+//! output format ([`Exporter`]): `per_sample.csv` (polars), `summary.json`,
+//! `table.md`, `table.tex` (booktabs), the manifest `run.toml`, and the kept
+//! distance summaries `samples.jsonl` ([`store`]) that `rescore` and resumed
+//! runs read back.
+
+pub mod csv;
+pub mod json;
+pub mod latex;
+pub mod manifest;
+pub mod markdown;
+pub mod store;
+
+use crate::eval::{SampleResult, Status};
+use crate::metrics::Metric;
+use crate::metrics::scores::{Reduced, reduce, value};
+use crate::{Error, Result};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Everything known about one method's run on one split.
+#[derive(Clone, Debug)]
+pub struct RunReport {
+    /// Method name.
+    pub method: String,
+    /// Dataset name.
+    pub dataset: String,
+    /// Split name.
+    pub split: String,
+    /// The metrics reported, in column order.
+    pub metrics: Vec<Metric>,
+    /// One result per split id, sorted by id.
+    pub results: Vec<SampleResult>,
+    /// Prediction files whose id is not in the split (ignored, reported).
+    pub extra_predictions: Vec<String>,
+    /// The manifest (`run.toml`).
+    pub manifest: manifest::Manifest,
+}
+
+/// Counts and reduced metrics of a run.
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    /// Method name.
+    pub method: String,
+    /// Dataset name.
+    pub dataset: String,
+    /// Split name.
+    pub split: String,
+    /// Split ids.
+    pub samples: usize,
+    /// Samples scored.
+    pub ok: usize,
+    /// Split ids without a prediction.
+    pub missing: usize,
+    /// Samples that could not be scored.
+    pub invalid: usize,
+    /// Prediction files not in the split.
+    pub extra_predictions: usize,
+    /// Per metric id: mean and median over the scored samples with a value.
+    pub metrics: BTreeMap<String, Reduced>,
+    /// Per metric id: unit.
+    pub units: BTreeMap<String, String>,
+    /// Per metric id: the exact definition.
+    pub definitions: BTreeMap<String, String>,
+}
+
+impl RunReport {
+    /// The value of `metric` for each result (`None` where it does not apply).
+    pub fn column(&self, metric: Metric) -> Vec<Option<f64>> {
+        self.results
+            .iter()
+            .map(|r| r.distances.as_ref().and_then(|d| value(metric, d, r.center_error_mm)))
+            .collect()
+    }
+
+    /// Counts and means (in id order, so the sums are deterministic).
+    pub fn summary(&self) -> Summary {
+        let count = |s: Status| self.results.iter().filter(|r| r.status == s).count();
+        let mut metrics = BTreeMap::new();
+        let mut units = BTreeMap::new();
+        let mut definitions = BTreeMap::new();
+        for &m in &self.metrics {
+            let vals: Vec<f64> = self.column(m).into_iter().flatten().collect();
+            metrics.insert(m.id(), reduce(&vals));
+            units.insert(m.id(), m.unit().to_string());
+            definitions.insert(m.id(), m.definition());
+        }
+        Summary {
+            method: self.method.clone(),
+            dataset: self.dataset.clone(),
+            split: self.split.clone(),
+            samples: self.results.len(),
+            ok: count(Status::Ok),
+            missing: count(Status::Missing),
+            invalid: count(Status::Invalid),
+            extra_predictions: self.extra_predictions.len(),
+            metrics,
+            units,
+            definitions,
+        }
+    }
+
+    /// Whether any sample was not scored.
+    pub fn has_failures(&self) -> bool {
+        self.results.iter().any(|r| r.status != Status::Ok)
+    }
+}
+
+/// One output format.
+pub trait Exporter {
+    /// The file written in a run folder.
+    fn file_name(&self) -> &'static str;
+    /// The file's bytes for these runs (one row or block per run).
+    fn render(&self, runs: &[&RunReport]) -> Result<Vec<u8>>;
+}
+
+/// The exporters of a run folder, in writing order.
+pub fn run_exporters() -> Vec<Box<dyn Exporter>> {
+    vec![
+        Box::new(csv::PerSampleCsv),
+        Box::new(json::SummaryJson),
+        Box::new(markdown::MarkdownTable),
+        Box::new(latex::LatexTable),
+        Box::new(manifest::ManifestToml),
+    ]
+}
+
+/// Writes every run file of `run` into `dir` (each atomically), and the
+/// sorted `samples.jsonl`.
+pub fn write_run_dir(dir: &Path, run: &RunReport) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    for e in run_exporters() {
+        let bytes = e.render(&[run])?;
+        crate::error::write_file_atomic(&dir.join(e.file_name()), &bytes)?;
+    }
+    store::write_sorted(&dir.join(store::FILE_NAME), &run.manifest.config_hash, &run.results)
+}
+
+/// Formats a value with the number of decimals of its metric.
+pub fn format_value(metric: Metric, v: f64) -> String {
+    if !v.is_finite() {
+        return "–".into();
+    }
+    let decimals = match metric {
+        Metric::FScore { .. } => 3,
+        Metric::ChamferCm2 => 3,
+        Metric::ChamferX1000M2 => 4,
+        Metric::CenterErrorMm => 2,
+    };
+    format!("{v:.decimals$}")
+}

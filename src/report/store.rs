@@ -1,0 +1,104 @@
+//! `samples.jsonl`: the kept per-sample results (status and distance
+//! summaries), one JSON object per line, each tagged with the run's config
+//! hash. Lines are appended and flushed as samples finish, so an interrupted
+//! run loses nothing; `--resume` reuses the scored lines of the same
+//! configuration, and the finished run rewrites the file sorted by id.
+//! `rescore` reads it to compute scores at new thresholds.
+
+use crate::eval::{SampleResult, Status};
+use crate::{Error, Result};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+/// File name of the store in a run folder.
+pub const FILE_NAME: &str = "samples.jsonl";
+
+#[derive(Serialize, Deserialize)]
+struct Line {
+    config_hash: String,
+    #[serde(flatten)]
+    result: SampleResult,
+}
+
+fn line(hash: &str, r: &SampleResult) -> String {
+    let mut s = serde_json::to_string(&Line { config_hash: hash.to_string(), result: r.clone() }).expect("results serialise");
+    s.push('\n');
+    s
+}
+
+/// Appends results as they finish (thread-safe).
+pub struct Appender {
+    path: PathBuf,
+    hash: String,
+    file: Mutex<std::fs::File>,
+}
+
+impl Appender {
+    /// Opens `path` for appending (creating it and its folder).
+    pub fn open(path: &Path, hash: &str) -> Result<Self> {
+        if let Some(d) = path.parent() {
+            std::fs::create_dir_all(d).map_err(|e| Error::io(d, e))?;
+        }
+        let file = std::fs::OpenOptions::new().create(true).append(true).open(path).map_err(|e| Error::io(path, e))?;
+        Ok(Appender { path: path.to_path_buf(), hash: hash.to_string(), file: Mutex::new(file) })
+    }
+
+    /// Appends one result and flushes it to the OS.
+    pub fn append(&self, r: &SampleResult) -> Result<()> {
+        let text = line(&self.hash, r);
+        let mut f = self.file.lock().expect("appender lock");
+        f.write_all(text.as_bytes()).and_then(|_| f.flush()).map_err(|e| Error::io(&self.path, e))
+    }
+}
+
+/// Reads the results of `path` (all of them when `hash` is `None`, else only
+/// those of that config hash). A truncated last line (an interrupted write)
+/// is skipped; any other malformed line is an error naming its line number.
+/// Returns the results by id and the number of lines skipped.
+pub fn read(path: &Path, hash: Option<&str>) -> Result<(BTreeMap<String, SampleResult>, usize)> {
+    let bytes = crate::error::read_file(path)?;
+    let text = String::from_utf8_lossy(&bytes);
+    let lines: Vec<&str> = text.lines().collect();
+    let mut out = BTreeMap::new();
+    let mut skipped = 0;
+    for (i, l) in lines.iter().enumerate() {
+        if l.trim().is_empty() {
+            continue;
+        }
+        match serde_json::from_str::<Line>(l) {
+            Ok(parsed) => {
+                if hash.is_none_or(|h| h == parsed.config_hash) {
+                    out.insert(parsed.result.id.clone(), parsed.result);
+                } else {
+                    skipped += 1;
+                }
+            }
+            Err(_) if i + 1 == lines.len() && !text.ends_with('\n') => skipped += 1,
+            Err(e) => return Err(Error::format(path, format!("line {}: {e}", i + 1))),
+        }
+    }
+    Ok((out, skipped))
+}
+
+/// The scored results of a previous run with this config hash (failed
+/// samples are retried, so they are not returned).
+pub fn read_for_resume(path: &Path, hash: &str) -> Result<BTreeMap<String, SampleResult>> {
+    if !path.exists() {
+        return Ok(BTreeMap::new());
+    }
+    let (mut m, _) = read(path, Some(hash))?;
+    m.retain(|_, r| r.status == Status::Ok);
+    Ok(m)
+}
+
+/// Rewrites the store with `results` in order (atomically).
+pub fn write_sorted(path: &Path, hash: &str, results: &[SampleResult]) -> Result<()> {
+    let mut text = String::new();
+    for r in results {
+        text.push_str(&line(hash, r));
+    }
+    crate::error::write_file_atomic(path, text.as_bytes())
+}
