@@ -1,11 +1,12 @@
 //! Benchmark of the full object metric (`cargo bench --bench object_metric`).
 //!
-//! What is timed is the library's own per-sample path (`eval::gt_side_of_mesh`
-//! + `eval::distances_of_cloud` + the F-score/Chamfer reduction): 30,000
-//! area-weighted GT surface samples on a ~20K-face mesh, the GT kd-tree,
-//! 30,000 draws with replacement from a 16,384-point prediction, both
-//! nearest-neighbour directions, and the scores. Reading the mesh file is not
-//! part of it (it is timed separately below, once per mesh file).
+//! What is timed is the library's own per-sample path, `eval::gt_side_of_mesh`
+//! then `eval::distances_of_cloud` then the F-score and Chamfer reduction:
+//! 30,000 area-weighted GT surface samples on a ~20K-face mesh and their
+//! index, 30,000 draws with replacement from a 16,384-point prediction (a
+//! torus surface sample with 3 mm Gaussian noise per coordinate) and its
+//! index, both nearest-neighbour directions, and the scores. Reading the mesh
+//! file is not part of it (it is timed separately below, once).
 //!
 //! Prints: ms per sample on one thread (min and median of repeated runs), the
 //! wall time of 5,000 samples on 2 threads, and the OBJ read time.

@@ -76,11 +76,10 @@ pub fn read_file(path: &Path) -> Result<Vec<u8>> {
 /// Writes a whole file through a temporary sibling and a rename, so that an
 /// interrupted write never leaves a truncated file behind.
 pub fn write_file_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    if let Some(dir) = path.parent() {
-        if !dir.as_os_str().is_empty() {
+    if let Some(dir) = path.parent()
+        && !dir.as_os_str().is_empty() {
             std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
         }
-    }
     let mut tmp = path.as_os_str().to_owned();
     tmp.push(".tmp");
     let tmp = PathBuf::from(tmp);

@@ -113,8 +113,8 @@ mod tests {
         let p = place(&PredictedCloud::Hort(h.clone()), &record(HandSide::Right), PlacementOptions::default()).unwrap();
         // R maps x to y and y to -x.
         let want = [0.01 - 0.02, 0.02 + 0.01, 0.45];
-        for k in 0..3 {
-            assert!((p.points[0][k] as f64 - want[k]).abs() < 1e-7);
+        for (got, want) in p.points[0].iter().zip(want) {
+            assert!((*got as f64 - want).abs() < 1e-7);
         }
         let c = p.center.unwrap();
         assert!((c[0] - (0.01 - 0.02)).abs() < 1e-12 && (c[1] - 0.02).abs() < 1e-12);

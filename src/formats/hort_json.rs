@@ -55,7 +55,7 @@ pub fn parse(text: &[u8]) -> Result<HortPrediction, String> {
             worst = worst.max((d - if i == j { 1.0 } else { 0.0 }).abs());
         }
     }
-    if !(worst < 1e-4) {
+    if worst.is_nan() || worst >= 1e-4 {
         return Err(format!("field `cam_extr`: not a rotation (‖RᵀR − I‖max = {worst:.3e})"));
     }
     Ok(HortPrediction { pointclouds_up: points, objtrans, cam_extr, cam_intr })

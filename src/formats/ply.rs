@@ -59,8 +59,8 @@ fn parse(path: &Path, bytes: &[u8], want_faces: bool) -> Result<Parsed> {
         vertices.push(p);
     }
     let mut faces = Vec::new();
-    if want_faces {
-        if let Some(fs) = ply.payload.get("face") {
+    if want_faces
+        && let Some(fs) = ply.payload.get("face") {
             for (fi, f) in fs.iter().enumerate() {
                 let idx = f
                     .get("vertex_indices")
@@ -78,7 +78,6 @@ fn parse(path: &Path, bytes: &[u8], want_faces: bool) -> Result<Parsed> {
                 }
             }
         }
-    }
     Ok(Parsed { vertices, faces })
 }
 

@@ -30,7 +30,7 @@ impl TriMesh {
             return Err(format!("vertex {vi} has a non-finite coordinate"));
         }
         let area = self.surface_area();
-        if !(area > 0.0) {
+        if area.is_nan() || area <= 0.0 {
             return Err("mesh has zero surface area (all faces degenerate)".into());
         }
         Ok(())

@@ -1,15 +1,18 @@
 //! Exact nearest-neighbour distances between point clouds.
 //!
-//! Two exact structures answer each query together:
+//! The queries of one batch are answered by two exact structures:
 //!
-//! 1. a uniform grid over the indexed points (cell width h ≈ the mean point
-//!    spacing in the bounding box). A query scans the 3×3×3 cells around its
-//!    own; if the nearest point found there is closer than the distance from
-//!    the query to the outside of that block, no point outside can be nearer,
-//!    so the answer is exact. For a reasonable prediction this settles almost
-//!    every query at the cost of a few dozen distance evaluations;
-//! 2. otherwise (far outliers, badly placed predictions) kiddo's exact
-//!    kd-tree answers it. The tree is built on first use.
+//! 1. a uniform grid over the indexed points. Queries are grouped by grid
+//!    cell; the points of each cell's 3×3×3 block of cells are gathered once
+//!    into a contiguous buffer that every query of the cell scans. If the
+//!    nearest point found is closer than the distance from the query to the
+//!    outside of the block, no point outside can be nearer: the answer is
+//!    exact. The cell width is the mean point spacing of the bounding box,
+//!    widened to twice the typical query distance when a probe of the batch
+//!    finds the queries a cell or two away from the points (predictions
+//!    scattered around a GT surface);
+//! 2. every other query (outliers, badly placed predictions) goes to kiddo's
+//!    exact kd-tree, built on first use.
 //!
 //! The search runs in f32, like the official float32 pipeline; the squared
 //! distance to the neighbour found is then re-evaluated in f64 from the f32
@@ -24,8 +27,29 @@ use std::sync::OnceLock;
 /// here for 30,000-point clouds).
 type Tree = KdTree<f32, u32, Eytzinger, FlatVec<f32, u32, 3, 16>, 3, 16>;
 
-/// Rings of cells searched around a query's cell before the kd-tree answers.
-const MAX_RINGS: usize = 3;
+/// Most cells per axis.
+const MAX_CELLS_PER_AXIS: usize = 512;
+/// Queries probed to choose the cell width of a batch.
+const PROBES: usize = 256;
+
+/// `order` lists 0..keys.len() sorted (stably) by key; the items of key k are
+/// `order[starts[k]..starts[k + 1]]` (a counting sort).
+fn bucket_order(keys: &[u32], n_keys: usize) -> (Vec<u32>, Vec<u32>) {
+    let mut starts = vec![0u32; n_keys + 1];
+    for &k in keys {
+        starts[k as usize + 1] += 1;
+    }
+    for i in 0..n_keys {
+        starts[i + 1] += starts[i];
+    }
+    let mut fill = starts.clone();
+    let mut order = vec![0u32; keys.len()];
+    for (i, &k) in keys.iter().enumerate() {
+        order[fill[k as usize] as usize] = i as u32;
+        fill[k as usize] += 1;
+    }
+    (starts, order)
+}
 
 /// The uniform grid: point coordinates (structure of arrays) sorted by cell,
 /// x fastest, so that every row of cells is one contiguous range.
@@ -41,8 +65,19 @@ struct Grid {
     items: Vec<u32>,
 }
 
+/// The points of a block of cells, gathered contiguously.
+#[derive(Default)]
+struct Candidates {
+    xs: Vec<f32>,
+    ys: Vec<f32>,
+    zs: Vec<f32>,
+    items: Vec<u32>,
+}
+
 impl Grid {
-    fn build(points: &[[f32; 3]]) -> Grid {
+    /// The grid with cells of about one point each over the bounding box
+    /// (surface samples fill few cells, with several points each).
+    fn with_spacing_cells(points: &[[f32; 3]]) -> Grid {
         let mut lo = [f32::INFINITY; 3];
         let mut hi = [f32::NEG_INFINITY; 3];
         for p in points {
@@ -51,104 +86,46 @@ impl Grid {
                 hi[k] = hi[k].max(p[k]);
             }
         }
-        let ext: Vec<f64> = (0..3).map(|k| (hi[k] - lo[k]) as f64).collect();
-        let max_ext = ext.iter().cloned().fold(0.0, f64::max);
-        // Cells of about one point each over the bounding box (surface
-        // samples fill few of them, with several points each); at most 512
-        // cells per axis.
-        let volume: f64 = ext.iter().map(|e| e.max(max_ext / 512.0)).product();
-        let h = (volume / points.len() as f64).cbrt().max(max_ext / 512.0).max(1e-9);
-        Grid::build_with_cell(points, lo, ext, h)
+        let ext: [f64; 3] = [0, 1, 2].map(|k| (hi[k] - lo[k]) as f64);
+        let floor = ext.iter().cloned().fold(0.0, f64::max) / MAX_CELLS_PER_AXIS as f64;
+        let volume: f64 = ext.iter().map(|e| e.max(floor)).product();
+        Grid::new(points, lo, ext, (volume / points.len() as f64).cbrt())
     }
 
-    /// The grid with cell width `h` (at least 1/512 of the largest extent).
-    fn build_with_cell(points: &[[f32; 3]], lo: [f32; 3], ext: Vec<f64>, h: f64) -> Grid {
+    /// The grid over the box `lo + [0, ext]` with cell width `h` (at least
+    /// 1/512 of the largest extent).
+    fn new(points: &[[f32; 3]], lo: [f32; 3], ext: [f64; 3], h: f64) -> Grid {
         let max_ext = ext.iter().cloned().fold(0.0, f64::max);
-        let h = h.max(max_ext / 512.0).max(1e-9) as f32;
-        let inv_h = 1.0 / h;
-        let dims = [0, 1, 2].map(|k| ((ext[k] / h as f64).floor() as usize + 1).min(513));
-        let n_cells = dims[0] * dims[1] * dims[2];
-        let cell_of = |p: &[f32; 3]| {
-            let c = |k: usize| (((p[k] - lo[k]) * inv_h) as usize).min(dims[k] - 1);
-            c(0) + dims[0] * (c(1) + dims[1] * c(2))
-        };
-        let cells: Vec<u32> = points.iter().map(|p| cell_of(p) as u32).collect();
-        let mut starts = vec![0u32; n_cells + 1];
-        for &c in &cells {
-            starts[c as usize + 1] += 1;
-        }
-        for i in 0..n_cells {
-            starts[i + 1] += starts[i];
-        }
-        let mut fill = starts.clone();
-        let n = points.len();
-        let (mut xs, mut ys, mut zs, mut items) = (vec![0f32; n], vec![0f32; n], vec![0f32; n], vec![0u32; n]);
-        for (i, (&c, p)) in cells.iter().zip(points).enumerate() {
-            let slot = fill[c as usize] as usize;
-            fill[c as usize] += 1;
-            xs[slot] = p[0];
-            ys[slot] = p[1];
-            zs[slot] = p[2];
-            items[slot] = i as u32;
-        }
-        Grid { lo, h, inv_h, dims, starts, xs, ys, zs, items }
-    }
-
-    /// The nearest point of slots a..b to `q`, if closer than `best`.
-    #[inline]
-    fn scan(&self, a: usize, b: usize, q: &[f32; 3], best: &mut f32, best_slot: &mut usize) {
-        const L: usize = 8;
-        let (xs, ys, zs) = (&self.xs[a..b], &self.ys[a..b], &self.zs[a..b]);
-        let n = xs.len();
-        // Eight independent lanes of (minimum, slot), so the loop vectorises.
-        let mut m = [f32::INFINITY; L];
-        let mut at = [0u32; L];
-        let full = n / L * L;
-        let (cx, cy, cz) = (xs[..full].chunks_exact(L), ys[..full].chunks_exact(L), zs[..full].chunks_exact(L));
-        for (ci, ((x, y), z)) in cx.zip(cy).zip(cz).enumerate() {
-            for l in 0..L {
-                let (dx, dy, dz) = (x[l] - q[0], y[l] - q[1], z[l] - q[2]);
-                let v = dx * dx + dy * dy + dz * dz;
-                let better = v < m[l];
-                m[l] = if better { v } else { m[l] };
-                at[l] = if better { (ci * L + l) as u32 } else { at[l] };
-            }
-        }
-        for i in full..n {
-            let (dx, dy, dz) = (xs[i] - q[0], ys[i] - q[1], zs[i] - q[2]);
-            let v = dx * dx + dy * dy + dz * dz;
-            let l = i % L;
-            if v < m[l] {
-                m[l] = v;
-                at[l] = i as u32;
-            }
-        }
-        for l in 0..L {
-            // Ties between lanes go to the lowest slot, for a deterministic choice.
-            if m[l] < *best || (m[l] == *best && m[l].is_finite() && a + (at[l] as usize) < *best_slot) {
-                *best = m[l];
-                *best_slot = a + at[l] as usize;
-            }
-        }
+        let h = h.max(max_ext / MAX_CELLS_PER_AXIS as f64).max(1e-9) as f32;
+        let dims = [0, 1, 2].map(|k| ((ext[k] / h as f64).floor() as usize + 1).min(MAX_CELLS_PER_AXIS + 1));
+        let mut g = Grid { lo, h, inv_h: 1.0 / h, dims, starts: Vec::new(), xs: Vec::new(), ys: Vec::new(), zs: Vec::new(), items: Vec::new() };
+        let keys: Vec<u32> = points.iter().map(|p| g.cell_index(g.cell(p)) as u32).collect();
+        let (starts, order) = bucket_order(&keys, dims[0] * dims[1] * dims[2]);
+        g.starts = starts;
+        g.xs = order.iter().map(|&i| points[i as usize][0]).collect();
+        g.ys = order.iter().map(|&i| points[i as usize][1]).collect();
+        g.zs = order.iter().map(|&i| points[i as usize][2]).collect();
+        g.items = order;
+        g
     }
 
     /// The cell coordinates of `q`, clamped into the grid.
     #[inline]
     fn cell(&self, q: &[f32; 3]) -> [usize; 3] {
-        let mut c = [0usize; 3];
-        for k in 0..3 {
+        let axis = |k: usize| {
             let t = (q[k] - self.lo[k]) * self.inv_h;
-            c[k] = if t <= 0.0 { 0 } else { (t as usize).min(self.dims[k] - 1) };
-        }
-        c
+            if t <= 0.0 { 0 } else { (t as usize).min(self.dims[k] - 1) }
+        };
+        [axis(0), axis(1), axis(2)]
+    }
+
+    fn cell_index(&self, c: [usize; 3]) -> usize {
+        c[0] + self.dims[0] * (c[1] + self.dims[1] * c[2])
     }
 
     /// The block of cells within `r` rings of cell `c` (inclusive bounds).
-    #[inline]
     fn block(&self, c: [usize; 3], r: usize) -> ([usize; 3], [usize; 3]) {
-        let lo_c = [0, 1, 2].map(|k| c[k].saturating_sub(r));
-        let hi_c = [0, 1, 2].map(|k| (c[k] + r).min(self.dims[k] - 1));
-        (lo_c, hi_c)
+        ([0, 1, 2].map(|k| c[k].saturating_sub(r)), [0, 1, 2].map(|k| (c[k] + r).min(self.dims[k] - 1)))
     }
 
     /// The distance from `q` to the nearest face of the block that has cells
@@ -168,34 +145,48 @@ impl Grid {
         guard - self.h * 1e-3
     }
 
-    /// The nearest point within the (2R+1)³ block of cells around `q`'s cell
-    /// for R = 1..=MAX_RINGS, as soon as it is provably the nearest of all
-    /// points (closer than the block's nearest inner face): (squared f32 distance, item).
-    #[inline]
-    fn query(&self, q: &[f32; 3]) -> Option<(f32, u32)> {
-        let c = self.cell(q);
-        for r in 1..=MAX_RINGS {
-            let (lo_c, hi_c) = self.block(c, r);
-            let guard = self.guard(q, lo_c, hi_c);
-            if guard <= 0.0 {
-                continue;
-            }
-            let mut best = f32::INFINITY;
-            let mut best_slot = usize::MAX;
-            for z in lo_c[2]..=hi_c[2] {
-                for y in lo_c[1]..=hi_c[1] {
-                    let row = self.dims[0] * (y + self.dims[1] * z);
-                    let (a, b) = (self.starts[row + lo_c[0]] as usize, self.starts[row + hi_c[0] + 1] as usize);
-                    if a < b {
-                        self.scan(a, b, q, &mut best, &mut best_slot);
-                    }
-                }
-            }
-            if best_slot != usize::MAX && best < guard * guard {
-                return Some((best, self.items[best_slot]));
+    /// Gathers the points of a block into `out` (cleared first).
+    fn gather(&self, lo_c: [usize; 3], hi_c: [usize; 3], out: &mut Candidates) {
+        out.xs.clear();
+        out.ys.clear();
+        out.zs.clear();
+        out.items.clear();
+        for z in lo_c[2]..=hi_c[2] {
+            for y in lo_c[1]..=hi_c[1] {
+                let row = self.cell_index([0, y, z]);
+                let (a, b) = (self.starts[row + lo_c[0]] as usize, self.starts[row + hi_c[0] + 1] as usize);
+                out.xs.extend_from_slice(&self.xs[a..b]);
+                out.ys.extend_from_slice(&self.ys[a..b]);
+                out.zs.extend_from_slice(&self.zs[a..b]);
+                out.items.extend_from_slice(&self.items[a..b]);
             }
         }
-        None
+    }
+
+    /// The item nearest to `q` among the candidates, if it is provably the
+    /// nearest of all points (the candidates are the block `lo_c..=hi_c`).
+    #[inline]
+    fn settle(&self, c: &Candidates, q: &[f32; 3], lo_c: [usize; 3], hi_c: [usize; 3]) -> Option<u32> {
+        let guard = self.guard(q, lo_c, hi_c);
+        if guard <= 0.0 {
+            return None;
+        }
+        let (best, at) = scan_min(&c.xs, &c.ys, &c.zs, q);
+        (at != usize::MAX && best < guard * guard).then(|| c.items[at])
+    }
+
+    /// The nearest-point distance of `q` if one of the blocks of 1 to 3
+    /// rings settles it (used to probe a batch).
+    fn probe(&self, q: &[f32; 3], buf: &mut Candidates) -> Option<f32> {
+        let c = self.cell(q);
+        (1..=3).find_map(|r| {
+            let (lo_c, hi_c) = self.block(c, r);
+            self.gather(lo_c, hi_c, buf);
+            let item = self.settle(buf, q, lo_c, hi_c)?;
+            let pos = buf.items.iter().position(|&i| i == item).expect("settled items are candidates");
+            let (dx, dy, dz) = (buf.xs[pos] - q[0], buf.ys[pos] - q[1], buf.zs[pos] - q[2]);
+            Some((dx * dx + dy * dy + dz * dz).sqrt())
+        })
     }
 }
 
@@ -211,7 +202,7 @@ impl CloudIndex {
     /// checks both before it gets here).
     pub fn build(points: Vec<[f32; 3]>) -> Self {
         assert!(!points.is_empty(), "CloudIndex needs at least one point");
-        let grid = Grid::build(&points);
+        let grid = Grid::with_spacing_cells(&points);
         CloudIndex { points, grid, tree: OnceLock::new() }
     }
 
@@ -224,108 +215,54 @@ impl CloudIndex {
         self.tree.get_or_init(|| Tree::new_from_slice(&self.points).expect("u32 items hold any cloud under 2^32 points"))
     }
 
-    /// The index of the nearest indexed point to `q`.
-    pub fn nearest(&self, q: &[f32; 3]) -> usize {
-        match self.grid.query(q) {
-            Some((_, item)) => item as usize,
-            None => self.tree().query(q).nearest_one::<SquaredEuclidean<f32>>().execute().item as usize,
-        }
+    fn tree_nearest(&self, q: &[f32; 3]) -> usize {
+        self.tree().query(q).nearest_one::<SquaredEuclidean<f32>>().execute().item as usize
     }
 
-    /// A grid with wider cells when the queries lie at some distance from
-    /// the points: if the median nearest-neighbour distance m of 64 probe
-    /// queries is between h/2 and 2h (h the cell width), cells of width 2m
-    /// settle most queries within one ring. Farther queries are left to the
-    /// kd-tree, nearer ones to the default grid.
+    /// A grid with wider cells for this batch when its queries lie at some
+    /// distance from the points: if the median nearest-point distance m of
+    /// evenly spaced probe queries is between h/2 and 2h (h the cell width),
+    /// cells of width 2m settle most queries in one block. Farther batches
+    /// are left to the kd-tree, nearer ones to the default grid.
     fn grid_for(&self, queries: &[[f32; 3]]) -> Option<Grid> {
-        if queries.is_empty() {
-            return None;
-        }
-        let step = (queries.len() / 64).max(1);
-        let mut d: Vec<f32> = queries.iter().step_by(step).map(|q| self.grid.query(q).map_or(f32::INFINITY, |(b, _)| b.sqrt())).collect();
+        let step = (queries.len() / PROBES).max(1);
+        let mut buf = Candidates::default();
+        let mut d: Vec<f32> = queries.iter().step_by(step).map(|q| self.grid.probe(q, &mut buf).unwrap_or(f32::INFINITY)).collect();
         d.sort_by(f32::total_cmp);
-        let m = d[d.len() / 2];
+        let m = *d.get(d.len() / 2)?;
         let h = self.grid.h;
         if !(m > 0.5 * h && m <= 2.0 * h) {
             return None;
         }
-        let ext: Vec<f64> = (0..3).map(|k| self.grid.dims[k] as f64 * h as f64).collect();
-        Some(Grid::build_with_cell(&self.points, self.grid.lo, ext, 2.0 * m as f64))
+        let ext = [0, 1, 2].map(|k| self.grid.dims[k] as f64 * h as f64);
+        Some(Grid::new(&self.points, self.grid.lo, ext, 2.0 * m as f64))
     }
 
     /// For every query, the squared distance (m², f64) to its nearest indexed point.
-    ///
-    /// Queries are grouped by grid cell; the candidate points of each cell's
-    /// 3×3×3 block are gathered once into a small contiguous buffer that all
-    /// queries of the cell scan, and a query whose answer is not provably
-    /// exact there goes through [`CloudIndex::nearest`].
     pub fn nearest_sq(&self, queries: &[[f32; 3]]) -> Vec<f64> {
         let tuned = self.grid_for(queries);
         let g = tuned.as_ref().unwrap_or(&self.grid);
-        let n_cells = g.starts.len() - 1;
-        let cell_ids: Vec<u32> = queries
-            .iter()
-            .map(|q| {
-                let c = g.cell(q);
-                (c[0] + g.dims[0] * (c[1] + g.dims[1] * c[2])) as u32
-            })
-            .collect();
-        // Counting sort of the queries by cell.
-        let mut qstart = vec![0u32; n_cells + 1];
-        for &c in &cell_ids {
-            qstart[c as usize + 1] += 1;
-        }
-        for i in 0..n_cells {
-            qstart[i + 1] += qstart[i];
-        }
-        let mut fill = qstart.clone();
-        let mut order = vec![0u32; queries.len()];
-        for (i, &c) in cell_ids.iter().enumerate() {
-            order[fill[c as usize] as usize] = i as u32;
-            fill[c as usize] += 1;
-        }
+        let keys: Vec<u32> = queries.iter().map(|q| g.cell_index(g.cell(q)) as u32).collect();
+        let (starts, order) = bucket_order(&keys, g.starts.len() - 1);
         let mut out = vec![0f64; queries.len()];
-        let (mut bx, mut by, mut bz, mut bslot) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        let mut pending: Vec<u32> = Vec::new();
-        let mut i = 0;
-        while i < order.len() {
-            let cell = cell_ids[order[i] as usize] as usize;
-            let end = qstart[cell + 1] as usize;
+        let mut buf = Candidates::default();
+        for cell in 0..starts.len() - 1 {
+            let group = &order[starts[cell] as usize..starts[cell + 1] as usize];
+            if group.is_empty() {
+                continue;
+            }
             let c = [cell % g.dims[0], (cell / g.dims[0]) % g.dims[1], cell / (g.dims[0] * g.dims[1])];
-            // The 3×3×3 block's points, gathered once for the cell's queries.
             let (lo_c, hi_c) = g.block(c, 1);
-            bx.clear();
-            by.clear();
-            bz.clear();
-            bslot.clear();
-            for z in lo_c[2]..=hi_c[2] {
-                for y in lo_c[1]..=hi_c[1] {
-                    let row = g.dims[0] * (y + g.dims[1] * z);
-                    let (a, b) = (g.starts[row + lo_c[0]] as usize, g.starts[row + hi_c[0] + 1] as usize);
-                    bx.extend_from_slice(&g.xs[a..b]);
-                    by.extend_from_slice(&g.ys[a..b]);
-                    bz.extend_from_slice(&g.zs[a..b]);
-                    bslot.extend(a as u32..b as u32);
-                }
-            }
-            pending.clear();
-            for &qi in &order[i..end] {
+            g.gather(lo_c, hi_c, &mut buf);
+            for &qi in group {
                 let q = &queries[qi as usize];
-                let guard = g.guard(q, lo_c, hi_c);
-                let (best, at) = scan_min(&bx, &by, &bz, q);
-                if at != usize::MAX && guard > 0.0 && best < guard * guard {
-                    out[qi as usize] = sq_dist_f64(q, &self.points[g.items[bslot[at] as usize] as usize]);
-                } else {
-                    pending.push(qi);
-                }
+                // Beyond one ring a block costs more than the kd-tree does.
+                let item = match g.settle(&buf, q, lo_c, hi_c) {
+                    Some(i) => i as usize,
+                    None => self.tree_nearest(q),
+                };
+                out[qi as usize] = sq_dist_f64(q, &self.points[item]);
             }
-            // Farther rings would cost more rows than the kd-tree does.
-            for &qi in &pending {
-                let q = &queries[qi as usize];
-                let nn = self.tree().query(q).nearest_one::<SquaredEuclidean<f32>>().execute();
-                out[qi as usize] = sq_dist_f64(q, &self.points[nn.item as usize]);
-            }
-            i = end;
         }
         out
     }
@@ -333,13 +270,7 @@ impl CloudIndex {
     /// The same distances from kiddo's kd-tree alone (no grid): the
     /// reference the combined search is tested against.
     pub fn nearest_sq_tree_only(&self, queries: &[[f32; 3]]) -> Vec<f64> {
-        queries
-            .iter()
-            .map(|q| {
-                let nn = self.tree().query(q).nearest_one::<SquaredEuclidean<f32>>().execute();
-                sq_dist_f64(q, &self.points[nn.item as usize])
-            })
-            .collect()
+        queries.iter().map(|q| sq_dist_f64(q, &self.points[self.tree_nearest(q)])).collect()
     }
 }
 
@@ -392,7 +323,7 @@ pub fn sq_dist_f64(a: &[f32; 3], b: &[f32; 3]) -> f64 {
     dx * dx + dy * dy + dz * dz
 }
 
-/// The same distances by exhaustive search: the reference the kd-tree is
+/// The same distances by exhaustive search: the reference the index is
 /// tested against.
 pub fn brute_force_nearest_sq(points: &[[f32; 3]], queries: &[[f32; 3]]) -> Vec<f64> {
     queries

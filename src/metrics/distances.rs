@@ -23,14 +23,21 @@ fn edge(k: usize) -> f64 {
     (k as u64 * BIN_UM as u64) as f64 / 1e6
 }
 
-/// The bin of distance `d` (m), exact with respect to [`edge`].
+/// The bin edges e_0..=e_{N_BINS}, computed once.
+fn edges() -> &'static [f64] {
+    static EDGES: std::sync::OnceLock<Vec<f64>> = std::sync::OnceLock::new();
+    EDGES.get_or_init(|| (0..=N_BINS).map(edge).collect())
+}
+
+/// The bin of distance `d` (m), exact with respect to [`edge`]: the first
+/// guess from a division is corrected against the exact edges.
 fn bin_of(d: f64) -> usize {
-    let mut k = ((d * 1e6) / BIN_UM as f64).floor().max(0.0) as usize;
-    k = k.min(N_BINS);
-    while k > 0 && d < edge(k) {
+    let e = edges();
+    let mut k = ((d * (1e6 / BIN_UM as f64)).max(0.0) as usize).min(N_BINS);
+    while k > 0 && d < e[k] {
         k -= 1;
     }
-    while k < N_BINS && d >= edge(k + 1) {
+    while k < N_BINS && d >= e[k + 1] {
         k += 1;
     }
     k

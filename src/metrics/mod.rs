@@ -130,7 +130,7 @@ fn mm(um: u32) -> String {
 pub fn parse_threshold_mm(s: &str) -> Result<u32> {
     let v: f64 = s.trim().parse().map_err(|_| Error::Config(format!("threshold `{s}` is not a number (mm)")))?;
     let um = (v * 1000.0).round();
-    if !(um > 0.0) || (um - v * 1000.0).abs() > 1e-6 || um as u32 % distances::BIN_UM != 0 || um as u32 > distances::MAX_UM {
+    if um.is_nan() || um <= 0.0 || (um - v * 1000.0).abs() > 1e-6 || !(um as u32).is_multiple_of(distances::BIN_UM) || um as u32 > distances::MAX_UM {
         return Err(Error::Config(format!(
             "threshold {s} mm: must be a positive multiple of {} mm up to {} mm (the resolution of the kept distance histograms)",
             distances::BIN_UM as f64 / 1000.0,
