@@ -175,18 +175,38 @@ impl Grid {
         (at != usize::MAX && best < guard * guard).then(|| c.items[at])
     }
 
-    /// The nearest-point distance of `q` if one of the blocks of 1 to 3
-    /// rings settles it (used to probe a batch).
-    fn probe(&self, q: &[f32; 3], buf: &mut Candidates) -> Option<f32> {
+    /// The item nearest to `q` if one of the blocks of `rings` rings
+    /// settles it, with its squared f32 distance.
+    /// (Rows are scanned in place; nothing is gathered for a single query.)
+    fn nearest_in_rings(&self, q: &[f32; 3], rings: std::ops::RangeInclusive<usize>) -> Option<(u32, f32)> {
         let c = self.cell(q);
-        (1..=3).find_map(|r| {
+        rings.into_iter().find_map(|r| {
             let (lo_c, hi_c) = self.block(c, r);
-            self.gather(lo_c, hi_c, buf);
-            let item = self.settle(buf, q, lo_c, hi_c)?;
-            let pos = buf.items.iter().position(|&i| i == item).expect("settled items are candidates");
-            let (dx, dy, dz) = (buf.xs[pos] - q[0], buf.ys[pos] - q[1], buf.zs[pos] - q[2]);
-            Some((dx * dx + dy * dy + dz * dz).sqrt())
+            let guard = self.guard(q, lo_c, hi_c);
+            if guard <= 0.0 {
+                return None;
+            }
+            let mut best = f32::INFINITY;
+            let mut best_slot = usize::MAX;
+            for z in lo_c[2]..=hi_c[2] {
+                for y in lo_c[1]..=hi_c[1] {
+                    let row = self.cell_index([0, y, z]);
+                    let (a, b) = (self.starts[row + lo_c[0]] as usize, self.starts[row + hi_c[0] + 1] as usize);
+                    let (m, at) = scan_min(&self.xs[a..b], &self.ys[a..b], &self.zs[a..b], q);
+                    if at != usize::MAX && m < best {
+                        best = m;
+                        best_slot = a + at;
+                    }
+                }
+            }
+            (best_slot != usize::MAX && best < guard * guard).then(|| (self.items[best_slot], best))
         })
+    }
+
+    /// The nearest-point distance of `q` if a block of 1 to 3 rings settles
+    /// it (used to probe a batch).
+    fn probe(&self, q: &[f32; 3]) -> Option<f32> {
+        self.nearest_in_rings(q, 1..=3).map(|(_, d2)| d2.sqrt())
     }
 }
 
@@ -226,8 +246,7 @@ impl CloudIndex {
     /// are left to the kd-tree, nearer ones to the default grid.
     fn grid_for(&self, queries: &[[f32; 3]]) -> Option<Grid> {
         let step = (queries.len() / PROBES).max(1);
-        let mut buf = Candidates::default();
-        let mut d: Vec<f32> = queries.iter().step_by(step).map(|q| self.grid.probe(q, &mut buf).unwrap_or(f32::INFINITY)).collect();
+        let mut d: Vec<f32> = queries.iter().step_by(step).map(|q| self.grid.probe(q).unwrap_or(f32::INFINITY)).collect();
         d.sort_by(f32::total_cmp);
         let m = *d.get(d.len() / 2)?;
         let h = self.grid.h;
@@ -256,10 +275,14 @@ impl CloudIndex {
             g.gather(lo_c, hi_c, &mut buf);
             for &qi in group {
                 let q = &queries[qi as usize];
-                // Beyond one ring a block costs more than the kd-tree does.
+                // The few queries one ring does not settle try two and three
+                // rings on their own; the kd-tree takes what is left.
                 let item = match g.settle(&buf, q, lo_c, hi_c) {
                     Some(i) => i as usize,
-                    None => self.tree_nearest(q),
+                    None => match g.nearest_in_rings(q, 2..=3) {
+                        Some((i, _)) => i as usize,
+                        None => self.tree_nearest(q),
+                    },
                 };
                 out[qi as usize] = sq_dist_f64(q, &self.points[item]);
             }
@@ -276,29 +299,15 @@ impl CloudIndex {
 
 /// The smallest squared f32 distance from `q` to the points (xs, ys, zs) and
 /// its position (`usize::MAX` when there are none); ties go to the first.
+/// Every distance is ((dx·dx + dy·dy) + dz·dz) in f32, in every code path.
 #[inline]
 fn scan_min(xs: &[f32], ys: &[f32], zs: &[f32], q: &[f32; 3]) -> (f32, usize) {
-    const L: usize = 8;
     let n = xs.len().min(ys.len()).min(zs.len());
-    // Eight independent lanes of (minimum, position), so the loop vectorises.
-    let mut m = [f32::INFINITY; L];
-    let mut at = [u32::MAX; L];
-    let full = n / L * L;
-    let mut base = 0;
-    while base < full {
-        let (x, y, z) = (&xs[base..base + L], &ys[base..base + L], &zs[base..base + L]);
-        for l in 0..L {
-            let (dx, dy, dz) = (x[l] - q[0], y[l] - q[1], z[l] - q[2]);
-            let v = dx * dx + dy * dy + dz * dz;
-            let better = v < m[l];
-            m[l] = if better { v } else { m[l] };
-            at[l] = if better { (base + l) as u32 } else { at[l] };
-        }
-        base += L;
-    }
-    let mut best = f32::INFINITY;
-    let mut best_at = usize::MAX;
-    for i in full..n {
+    #[cfg(target_arch = "x86_64")]
+    let (mut best, mut best_at, done) = simd::scan_min_sse2(&xs[..n], &ys[..n], &zs[..n], q);
+    #[cfg(not(target_arch = "x86_64"))]
+    let (mut best, mut best_at, done) = (f32::INFINITY, usize::MAX, 0usize);
+    for i in done..n {
         let (dx, dy, dz) = (xs[i] - q[0], ys[i] - q[1], zs[i] - q[2]);
         let v = dx * dx + dy * dy + dz * dz;
         if v < best {
@@ -306,13 +315,58 @@ fn scan_min(xs: &[f32], ys: &[f32], zs: &[f32], q: &[f32; 3]) -> (f32, usize) {
             best_at = i;
         }
     }
-    for l in 0..L {
-        if at[l] != u32::MAX && (m[l] < best || (m[l] == best && (at[l] as usize) < best_at)) {
-            best = m[l];
-            best_at = at[l] as usize;
+    (best, best_at)
+}
+
+#[cfg(target_arch = "x86_64")]
+mod simd {
+    //! SSE2 (part of every x86-64 CPU) scan of four candidates at a time.
+    use std::arch::x86_64::*;
+
+    /// The minimum over the first multiple-of-4 candidates: (value, first
+    /// position, number of candidates covered).
+    #[inline]
+    pub(super) fn scan_min_sse2(xs: &[f32], ys: &[f32], zs: &[f32], q: &[f32; 3]) -> (f32, usize, usize) {
+        let n = xs.len() / 4 * 4;
+        if n == 0 {
+            return (f32::INFINITY, usize::MAX, 0);
+        }
+        // SAFETY: SSE2 is part of the x86-64 baseline; every load reads 4
+        // floats at i < n ≤ len of each slice (unaligned loads).
+        unsafe {
+            let (qx, qy, qz) = (_mm_set1_ps(q[0]), _mm_set1_ps(q[1]), _mm_set1_ps(q[2]));
+            let mut m = _mm_set1_ps(f32::INFINITY);
+            let mut at = _mm_set1_epi32(-1);
+            let mut idx = _mm_setr_epi32(0, 1, 2, 3);
+            let four = _mm_set1_epi32(4);
+            let mut i = 0;
+            while i < n {
+                let dx = _mm_sub_ps(_mm_loadu_ps(xs.as_ptr().add(i)), qx);
+                let dy = _mm_sub_ps(_mm_loadu_ps(ys.as_ptr().add(i)), qy);
+                let dz = _mm_sub_ps(_mm_loadu_ps(zs.as_ptr().add(i)), qz);
+                let v = _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
+                let better = _mm_cmplt_ps(v, m);
+                m = _mm_min_ps(v, m);
+                let bi = _mm_castps_si128(better);
+                at = _mm_or_si128(_mm_and_si128(bi, idx), _mm_andnot_si128(bi, at));
+                idx = _mm_add_epi32(idx, four);
+                i += 4;
+            }
+            let mut mv = [0f32; 4];
+            let mut av = [0i32; 4];
+            _mm_storeu_ps(mv.as_mut_ptr(), m);
+            _mm_storeu_si128(av.as_mut_ptr() as *mut __m128i, at);
+            let mut best = f32::INFINITY;
+            let mut best_at = usize::MAX;
+            for l in 0..4 {
+                if av[l] >= 0 && (mv[l] < best || (mv[l] == best && (av[l] as usize) < best_at)) {
+                    best = mv[l];
+                    best_at = av[l] as usize;
+                }
+            }
+            (best, best_at, n)
         }
     }
-    (best, best_at)
 }
 
 /// ‖a − b‖² in f64.
@@ -376,6 +430,28 @@ mod tests {
             let want = brute_force_nearest_sq(&b, &a);
             assert_close(&ib.nearest_sq(&a), &want);
             assert_close(&ib.nearest_sq_tree_only(&a), &want);
+        }
+    }
+
+    #[test]
+    fn simd_scan_equals_scalar_scan() {
+        let mut rng = Rng::new(21);
+        for n in [0usize, 1, 3, 4, 5, 8, 13, 64, 101] {
+            let pts = cloud(&mut rng, n, 0.01);
+            // Duplicates make ties.
+            let pts: Vec<[f32; 3]> = pts.iter().chain(pts.iter()).copied().collect();
+            let (xs, ys, zs): (Vec<f32>, Vec<f32>, Vec<f32>) = (pts.iter().map(|p| p[0]).collect(), pts.iter().map(|p| p[1]).collect(), pts.iter().map(|p| p[2]).collect());
+            for q in cloud(&mut rng, 20, 0.01) {
+                let mut want = (f32::INFINITY, usize::MAX);
+                for (i, p) in pts.iter().enumerate() {
+                    let (dx, dy, dz) = (p[0] - q[0], p[1] - q[1], p[2] - q[2]);
+                    let v = dx * dx + dy * dy + dz * dz;
+                    if v < want.0 {
+                        want = (v, i);
+                    }
+                }
+                assert_eq!(scan_min(&xs, &ys, &zs, &q), want, "n {n}");
+            }
         }
     }
 

@@ -27,15 +27,10 @@ pub fn sample_surface(mesh: &TriMesh, n: usize, rng: &mut Rng) -> Vec<[f32; 3]> 
         cumulative.push(acc);
     }
     let total = acc;
+    let search = GuideTable::new(&cumulative, total);
     // Face picks first, then the in-face coordinates: the two are independent,
     // so the order of the draws does not change the distribution.
-    let picks: Vec<usize> = (0..n)
-        .map(|_| {
-            let r = rng.uniform() * total;
-            // numpy.searchsorted(side='left'): first index with cumulative >= r.
-            cumulative.partition_point(|&c| c < r).min(cumulative.len() - 1)
-        })
-        .collect();
+    let picks: Vec<usize> = (0..n).map(|_| search.first_at_least(rng.uniform() * total)).collect();
     picks
         .into_iter()
         .map(|fi| {
@@ -49,6 +44,51 @@ pub fn sample_surface(mesh: &TriMesh, n: usize, rng: &mut Rng) -> Vec<[f32; 3]> 
             [p(0) as f32, p(1) as f32, p(2) as f32]
         })
         .collect()
+}
+
+/// `numpy.searchsorted(cumulative, r, side='left')`, the first index whose
+/// cumulative area is ≥ r (clamped to the last face), in expected O(1): a
+/// guide table holds the answer at evenly spaced values of r, and the search
+/// walks forward from the entry below r. The answers are exactly those of a
+/// binary search over the whole array.
+struct GuideTable<'a> {
+    cumulative: &'a [f64],
+    /// Scale from r to a table slot.
+    slots_per_area: f64,
+    /// `edges[b]` = b · total / slots, the value whose answer is `first[b]`.
+    edges: Vec<f64>,
+    first: Vec<u32>,
+}
+
+impl<'a> GuideTable<'a> {
+    fn new(cumulative: &'a [f64], total: f64) -> Self {
+        let slots = cumulative.len().max(1);
+        let edges: Vec<f64> = (0..=slots).map(|b| total * (b as f64 / slots as f64)).collect();
+        let mut first = Vec::with_capacity(slots + 1);
+        let mut i = 0;
+        for &e in &edges {
+            while i < cumulative.len() && cumulative[i] < e {
+                i += 1;
+            }
+            first.push(i as u32);
+        }
+        GuideTable { cumulative, slots_per_area: if total > 0.0 { slots as f64 / total } else { 0.0 }, edges, first }
+    }
+
+    #[inline]
+    fn first_at_least(&self, r: f64) -> usize {
+        let last = self.cumulative.len() - 1;
+        let mut b = ((r * self.slots_per_area) as usize).min(self.edges.len() - 1);
+        // Rounding may put edge(b) above r: step back until it is not.
+        while b > 0 && self.edges[b] > r {
+            b -= 1;
+        }
+        let mut i = self.first[b] as usize;
+        while i < last && self.cumulative[i] < r {
+            i += 1;
+        }
+        i
+    }
 }
 
 /// `n` draws with replacement from `0..n_source`, returned as a multiplicity
@@ -94,6 +134,29 @@ mod tests {
         let mx = first.iter().map(|p| p[0] as f64).sum::<f64>() / first.len() as f64;
         let my = first.iter().map(|p| p[1] as f64).sum::<f64>() / first.len() as f64;
         assert!((mx - 1.0 / 3.0).abs() < 0.01 && (my - 1.0 / 3.0).abs() < 0.01);
+    }
+
+    #[test]
+    fn guide_table_equals_binary_search() {
+        let mut rng = Rng::new(11);
+        for n in [1usize, 2, 3, 17, 1000, 5000] {
+            let mut cum = Vec::new();
+            let mut acc = 0.0;
+            for i in 0..n {
+                // Zero-area runs and a wide range of face sizes.
+                acc += if i % 7 == 3 { 0.0 } else { rng.uniform().powi(4) };
+                cum.push(acc);
+            }
+            let g = GuideTable::new(&cum, acc);
+            let mut probes: Vec<f64> = (0..4000).map(|_| rng.uniform() * acc).collect();
+            probes.extend(cum.iter().copied());
+            probes.extend(cum.iter().map(|&c| f64::from_bits(c.to_bits().saturating_sub(1))));
+            probes.extend([0.0, acc]);
+            for r in probes {
+                let want = cum.partition_point(|&c| c < r).min(n - 1);
+                assert_eq!(g.first_at_least(r), want, "n {n}, r {r}");
+            }
+        }
     }
 
     #[test]
