@@ -3,7 +3,7 @@
 //! only on the configuration and the sample, never on thread count or order.
 //!
 //! For each sample the GT mesh is read and sampled once (stream
-//! `gt-surface`) and its kd-tree built once; every predictor is then scored
+//! `gt-surface`) and its search index built once; every predictor is then scored
 //! against the same GT samples. The prediction is resampled with replacement
 //! (stream `pred-resample`, the same for every method, so identical
 //! predictions get identical scores).
@@ -117,7 +117,7 @@ pub struct Job<'a> {
     pub clouds_dir: Option<PathBuf>,
 }
 
-/// The GT side of one sample: mesh, samples and their kd-tree.
+/// The GT side of one sample: mesh, samples and their search index.
 pub struct GtSide {
     /// The GT mesh in the camera frame.
     pub mesh: TriMesh,

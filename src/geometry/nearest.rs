@@ -11,8 +11,10 @@
 //!    widened to twice the typical query distance when a probe of the batch
 //!    finds the queries a cell or two away from the points (predictions
 //!    scattered around a GT surface);
-//! 2. every other query (outliers, badly placed predictions) goes to kiddo's
-//!    exact kd-tree, built on first use.
+//! 2. a query that one ring of cells does not settle tries the blocks of two
+//!    and three rings on its own (same exactness test), and whatever is left
+//!    (outliers, badly placed predictions) goes to kiddo's exact kd-tree,
+//!    built on first use.
 //!
 //! The search runs in f32, like the official float32 pipeline; the squared
 //! distance to the neighbour found is then re-evaluated in f64 from the f32

@@ -1,7 +1,7 @@
 //! Metrics, in two stages (as the BOP toolkit does): the expensive stage
 //! ([`distances`]) runs the nearest-neighbour queries once per sample and
 //! keeps a summary; the cheap stage ([`scores`]) turns summaries into scores
-//! at any threshold, so `hortbench rescore` never queries a kd-tree again.
+//! at any threshold, so `hortbench rescore` never runs a nearest-neighbour query again.
 //!
 //! Each metric has one identifier ([`Metric`]) that fixes its definition:
 //! direction, squared or not, reduction, unit and threshold. Report column

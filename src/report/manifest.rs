@@ -71,7 +71,7 @@ pub fn protocol() -> BTreeMap<String, String> {
         ("placement".into(), "R*pointclouds_up + R*objtrans + GT palm (R = cam_extr); camera-frame clouds as is; no ICP, no scale".into()),
         ("gt_sampling".into(), format!("area-weighted surface sampling, trimesh sample_surface rule, hortbench sampler v{}", crate::geometry::sampler::SURFACE_SAMPLER_VERSION)),
         ("pred_resampling".into(), "draws with replacement from the placed prediction".into()),
-        ("nearest_neighbour".into(), "exact kd-tree (kiddo), f32 search, f64 distances".into()),
+        ("nearest_neighbour".into(), "exact: uniform grid with a provable bound, kiddo kd-tree for the rest; f32 search, f64 distances".into()),
         ("distance_histogram".into(), format!("{} um bins up to {} mm", crate::metrics::distances::BIN_UM, crate::metrics::distances::MAX_UM / 1000)),
         ("reduction".into(), "mean (and median) over scored samples; failed samples counted, not averaged".into()),
         ("rng".into(), "xoshiro256++ per (seed, stream, sample id)".into()),
