@@ -113,7 +113,8 @@ pub struct Job<'a> {
     pub predictor: &'a dyn Predictor,
     /// Results to reuse instead of recomputing.
     pub done: BTreeMap<String, SampleResult>,
-    /// Where to write the placed clouds for inspection (`<id>_pred.ply`), if anywhere.
+    /// Where to write the placed prediction (`<id>_pred.ply`) and the GT
+    /// surface samples (`<id>_gt.ply`) for inspection, if anywhere.
     pub clouds_dir: Option<PathBuf>,
 }
 
@@ -172,9 +173,12 @@ pub fn score_one(record: &Record, gt: &GtSide, job: &Job<'_>, cfg: &EvalConfig) 
         Err(m) => return SampleResult::failed(&record.id, SampleFailure::new(Status::Invalid, m)),
     };
     if let Some(dir) = &job.clouds_dir {
-        let path = dir.join(format!("{}_pred.ply", record.id));
-        if let Err(e) = crate::formats::ply::write_points(&path, &placed.points, None) {
-            eprintln!("warning: {e}");
+        let pred = dir.join(format!("{}_pred.ply", record.id));
+        let gt_path = dir.join(format!("{}_gt.ply", record.id));
+        for (path, points) in [(pred, &placed.points[..]), (gt_path, gt.index.points())] {
+            if let Err(e) = crate::formats::ply::write_points(&path, points, None) {
+                eprintln!("warning: {e}");
+            }
         }
     }
     let n_source = placed.points.len();

@@ -59,6 +59,22 @@ fn resumed_run_equals_uninterrupted_run() {
 }
 
 #[test]
+fn save_clouds_writes_prediction_and_gt_samples() {
+    let tmp = tempfile::tempdir().unwrap();
+    let root = common::synth_root(tmp.path(), 2);
+    let out = tmp.path().join("out");
+    run(&root, &out, &["--predictor", "gt", "--save-clouds", "--gt-points", "500"]);
+    let dir = out.join("synth-test/gt/clouds");
+    let ids: Vec<String> = serde_json::from_str(&read(&root.join("splits/test.json"))).unwrap();
+    for id in ids {
+        let pred = hortbench::formats::ply::read_points(&dir.join(format!("{id}_pred.ply"))).unwrap();
+        let gt = hortbench::formats::ply::read_points(&dir.join(format!("{id}_gt.ply"))).unwrap();
+        assert_eq!(pred.len(), 16_384);
+        assert_eq!(gt.len(), 500);
+    }
+}
+
+#[test]
 fn rescore_reproduces_the_run_and_adds_thresholds() {
     let tmp = tempfile::tempdir().unwrap();
     let root = common::synth_root(tmp.path(), 4);

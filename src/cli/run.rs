@@ -93,7 +93,8 @@ pub struct RunArgs {
     /// Un-mirror left-hand predictions (the official scorer does not).
     #[arg(long)]
     pub fix_left_mirror: bool,
-    /// Write each placed prediction as `clouds/<id>_pred.ply` in the run folder.
+    /// Write each placed prediction and the GT samples as `clouds/<id>_pred.ply`
+    /// and `clouds/<id>_gt.ply` in the run folder (binary PLY, camera frame).
     #[arg(long)]
     pub save_clouds: bool,
     /// No progress bar and no notes on stderr.

@@ -147,6 +147,27 @@ element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0
     }
 
     #[test]
+    fn binary_little_endian_mesh() {
+        let mut bytes = b"ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty double x\nproperty double y\nproperty double z\n\
+element face 1\nproperty list uchar uint vertex_indices\nend_header\n"
+            .to_vec();
+        for v in [[0.0f64, 0.0, 0.5], [0.01, 0.0, 0.5], [0.0, 0.01, 0.5]] {
+            for x in v {
+                bytes.extend_from_slice(&x.to_le_bytes());
+            }
+        }
+        bytes.push(3);
+        for i in [0u32, 1, 2] {
+            bytes.extend_from_slice(&i.to_le_bytes());
+        }
+        let p = parse(Path::new("m.ply"), &bytes, true).unwrap();
+        assert_eq!(p.vertices[1], [0.01, 0.0, 0.5]);
+        assert_eq!(p.faces, vec![[0, 1, 2]]);
+        // Cut inside the face list: an error, not a partial mesh.
+        assert!(parse(Path::new("m.ply"), &bytes[..bytes.len() - 2], true).is_err());
+    }
+
+    #[test]
     fn truncated_binary_is_an_error() {
         let pts = vec![[0.5f32, -1.0, 2.25]; 10];
         let bytes = points_to_ply(&pts, None);
