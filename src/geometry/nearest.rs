@@ -59,6 +59,9 @@ struct Grid {
     lo: [f32; 3],
     h: f32,
     inv_h: f32,
+    /// Slack subtracted from every guard distance: f32 rounding of cell
+    /// assignment and face positions is a few ulps of the coordinates.
+    margin: f32,
     dims: [usize; 3],
     starts: Vec<u32>,
     xs: Vec<f32>,
@@ -100,7 +103,9 @@ impl Grid {
         let max_ext = ext.iter().cloned().fold(0.0, f64::max);
         let h = h.max(max_ext / MAX_CELLS_PER_AXIS as f64).max(1e-9) as f32;
         let dims = [0, 1, 2].map(|k| ((ext[k] / h as f64).floor() as usize + 1).min(MAX_CELLS_PER_AXIS + 1));
-        let mut g = Grid { lo, h, inv_h: 1.0 / h, dims, starts: Vec::new(), xs: Vec::new(), ys: Vec::new(), zs: Vec::new(), items: Vec::new() };
+        let scale = (0..3).map(|k| (lo[k].abs() as f64 + ext[k]) as f32).fold(0.0f32, f32::max);
+        let margin = h * 1e-3 + scale * 8.0 * f32::EPSILON;
+        let mut g = Grid { lo, h, inv_h: 1.0 / h, margin, dims, starts: Vec::new(), xs: Vec::new(), ys: Vec::new(), zs: Vec::new(), items: Vec::new() };
         let keys: Vec<u32> = points.iter().map(|p| g.cell_index(g.cell(p)) as u32).collect();
         let (starts, order) = bucket_order(&keys, dims[0] * dims[1] * dims[2]);
         g.starts = starts;
@@ -132,7 +137,7 @@ impl Grid {
 
     /// The distance from `q` to the nearest face of the block that has cells
     /// beyond it (faces on the grid boundary have no points beyond), less a
-    /// margin for f32 rounding of cell assignment and face positions.
+    /// margin for f32 rounding (the grid's `margin`).
     #[inline]
     fn guard(&self, q: &[f32; 3], lo_c: [usize; 3], hi_c: [usize; 3]) -> f32 {
         let mut guard = f32::INFINITY;
@@ -144,7 +149,7 @@ impl Grid {
                 guard = guard.min(self.lo[k] + (hi_c[k] + 1) as f32 * self.h - q[k]);
             }
         }
-        guard - self.h * 1e-3
+        guard - self.margin
     }
 
     /// Gathers the points of a block into `out` (cleared first).
@@ -454,6 +459,22 @@ mod tests {
                 }
                 assert_eq!(scan_min(&xs, &ys, &zs, &q), want, "n {n}");
             }
+        }
+    }
+
+    #[test]
+    fn tiny_cells_far_from_the_origin() {
+        // A 1 mm cloud 10 m away: cells are ~70 µm while an f32 ulp there is ~1 µm.
+        let mut rng = Rng::new(13);
+        let shift = |v: Vec<[f32; 3]>| -> Vec<[f32; 3]> { v.into_iter().map(|p| [p[0] + 10.0, p[1] - 10.0, p[2] + 9.5]).collect() };
+        let a = shift(cloud(&mut rng, 3000, 0.0005));
+        let b = shift(cloud(&mut rng, 2000, 0.0005));
+        let ib = CloudIndex::build(b.clone());
+        let want = brute_force_nearest_sq(&b, &a);
+        let got = ib.nearest_sq(&a);
+        for i in 0..a.len() {
+            // At 10 m, f32 coordinates carry ~1e-6 m of rounding: compare the distances found.
+            assert!((got[i].sqrt() - want[i].sqrt()).abs() < 1e-9, "{i}: {} vs {}", got[i], want[i]);
         }
     }
 
