@@ -5,6 +5,7 @@
 //! the integer threshold counts exactly. Case 2 (resampling distribution):
 //! the mean over seeds lands within 4 combined standard errors of the
 //! official 50-seed mean, and the centre error matches to 1e-9 mm.
+//! Without `../shared` the tests are listed as ignored (see build.rs).
 
 mod common;
 
@@ -33,6 +34,7 @@ fn rel(a: f64, b: f64) -> f64 {
 }
 
 #[test]
+#[cfg_attr(not(hortbench_shared), ignore = "needs ../shared/golden (or HORTBENCH_SHARED_DIR)")]
 fn case1_fixed_clouds_match_the_official_values() {
     let Some(g) = golden() else { return };
     let dir = common::shared_dir().unwrap().join("golden/metrics");
@@ -57,6 +59,7 @@ fn case1_fixed_clouds_match_the_official_values() {
 }
 
 #[test]
+#[cfg_attr(not(hortbench_shared), ignore = "needs ../shared/golden (or HORTBENCH_SHARED_DIR)")]
 fn case2_resampling_distribution_matches_the_official_mean() {
     let Some(g) = golden() else { return };
     let dir = common::shared_dir().unwrap().join("golden/metrics");
