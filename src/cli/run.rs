@@ -16,7 +16,7 @@ use crate::{Error, Result};
 use clap::{Args, ValueEnum};
 use std::collections::{BTreeMap, BTreeSet};
 use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// The datasets `run` can load.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -214,10 +214,7 @@ pub fn execute(a: &RunArgs) -> Result<RunOutcome> {
             std::fs::create_dir_all(c).map_err(|e| Error::io(c, e))?;
         }
         appenders.push(Appender::open(&store_path, &hash)?);
-        let extra = match &a.predictions {
-            Some(d) if method.name == preds[0].name() => FilePredictions::open(d, None)?.extra_ids(&split_ids),
-            _ => Vec::new(),
-        };
+        let extra = p.extra_ids(&split_ids);
         if !a.quiet && !extra.is_empty() {
             eprintln!("{}: {} prediction files have no split id and are ignored (listed in run.toml)", method.name, extra.len());
         }
@@ -321,9 +318,4 @@ pub fn run(a: RunArgs) -> Result<i32> {
     report_failures(&out.reports, 10);
     let failed = out.reports.iter().any(RunReport::has_failures);
     Ok(if failed && !a.allow_failures { 2 } else { 0 })
-}
-
-/// The run folder of `method` under `out` for a dataset split.
-pub fn run_dir(out: &Path, dataset: &str, split: &str, method: &str) -> PathBuf {
-    out.join(format!("{dataset}-{split}")).join(method)
 }

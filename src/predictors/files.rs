@@ -48,11 +48,6 @@ impl FilePredictions {
         let name = name.unwrap_or_else(|| dir.file_name().and_then(|s| s.to_str()).unwrap_or("predictions").to_string());
         Ok(FilePredictions { dir: dir.to_path_buf(), name, by_id })
     }
-
-    /// Ids that have a file but are not in `split_ids`.
-    pub fn extra_ids(&self, split_ids: &BTreeSet<&str>) -> Vec<String> {
-        self.by_id.keys().filter(|k| !split_ids.contains(k.as_str())).cloned().collect()
-    }
 }
 
 fn read(path: &Path) -> std::result::Result<PredictedCloud, String> {
@@ -69,6 +64,10 @@ fn read(path: &Path) -> std::result::Result<PredictedCloud, String> {
 }
 
 impl Predictor for FilePredictions {
+    fn extra_ids(&self, split_ids: &BTreeSet<&str>) -> Vec<String> {
+        self.by_id.keys().filter(|k| !split_ids.contains(k.as_str())).cloned().collect()
+    }
+
     fn name(&self) -> String {
         self.name.clone()
     }

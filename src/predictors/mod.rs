@@ -10,7 +10,7 @@ use crate::datasets::Record;
 use crate::eval::SampleFailure;
 use crate::geometry::TriMesh;
 use crate::placement::PredictedCloud;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 
 /// A source of predictions for records.
 pub trait Predictor: Send + Sync {
@@ -22,6 +22,11 @@ pub trait Predictor: Send + Sync {
     /// in the camera frame (used only by the GT-based reference predictors);
     /// `run_seed` seeds any randomness through [`crate::rng::Rng::for_stream`].
     fn predict(&self, record: &Record, gt_mesh: &TriMesh, run_seed: u64) -> Result<PredictedCloud, SampleFailure>;
+    /// Predictions this source holds for ids outside the split (reported,
+    /// never scored). Sources generated per record have none.
+    fn extra_ids(&self, _split_ids: &BTreeSet<&str>) -> Vec<String> {
+        Vec::new()
+    }
 }
 
 /// Builds a predictor from its name on the command line.
