@@ -202,12 +202,9 @@ pub fn execute(a: &RunArgs) -> Result<RunOutcome> {
         let hash = config_hash(&cfg, &method, &dinfo);
         let dir = base.join(&method.name);
         let store_path = dir.join(store::FILE_NAME);
-        let done = if a.resume { store::read_for_resume(&store_path, &hash)? } else { BTreeMap::new() };
+        let done = store::prepare(&store_path, &hash, a.resume)?;
         if !a.quiet && a.resume {
             eprintln!("{}: resuming with {} scored samples", method.name, done.len());
-        }
-        if !a.resume && store_path.exists() {
-            std::fs::remove_file(&store_path).map_err(|e| Error::io(&store_path, e))?;
         }
         let clouds_dir = a.save_clouds.then(|| dir.join("clouds"));
         if let Some(c) = &clouds_dir {

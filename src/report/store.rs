@@ -83,14 +83,24 @@ pub fn read(path: &Path, hash: Option<&str>) -> Result<(BTreeMap<String, SampleR
     Ok((out, skipped))
 }
 
-/// The scored results of a previous run with this config hash (failed
-/// samples are retried, so they are not returned).
-pub fn read_for_resume(path: &Path, hash: &str) -> Result<BTreeMap<String, SampleResult>> {
+/// Readies the store of a run before results are appended. Resuming, it
+/// returns the scored results of a previous run with this config hash
+/// (failed samples are retried, so they are not returned) and rewrites the
+/// file with just those, so that a partial last line left by an interrupted
+/// write is never glued to the next appended line. Not resuming, it removes
+/// the file.
+pub fn prepare(path: &Path, hash: &str, resume: bool) -> Result<BTreeMap<String, SampleResult>> {
     if !path.exists() {
+        return Ok(BTreeMap::new());
+    }
+    if !resume {
+        std::fs::remove_file(path).map_err(|e| Error::io(path, e))?;
         return Ok(BTreeMap::new());
     }
     let (mut m, _) = read(path, Some(hash))?;
     m.retain(|_, r| r.status == Status::Ok);
+    let kept: Vec<SampleResult> = m.values().cloned().collect();
+    write_sorted(path, hash, &kept)?;
     Ok(m)
 }
 
@@ -101,4 +111,39 @@ pub fn write_sorted(path: &Path, hash: &str, results: &[SampleResult]) -> Result
         text.push_str(&line(hash, r));
     }
     crate::error::write_file_atomic(path, text.as_bytes())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ok(id: &str) -> SampleResult {
+        SampleResult { id: id.into(), status: Status::Ok, reason: String::new(), n_pred_points: Some(3), center_error_mm: None, distances: None }
+    }
+
+    /// Regression: appending after a resumed store whose last line was cut
+    /// must not merge the new line into the partial one.
+    #[test]
+    fn resume_after_a_partial_line_keeps_the_store_readable() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join(FILE_NAME);
+        let mut text = String::new();
+        text.push_str(&line("h", &ok("a")));
+        text.push_str(&line("other", &ok("x")));
+        text.push_str(&line("h", &SampleResult { status: Status::Missing, ..ok("b") }));
+        let partial = line("h", &ok("c"));
+        text.push_str(&partial[..partial.len() / 2]);
+        std::fs::write(&path, text).unwrap();
+        let done = prepare(&path, "h", true).unwrap();
+        assert_eq!(done.keys().collect::<Vec<_>>(), ["a"]);
+        let app = Appender::open(&path, "h").unwrap();
+        app.append(&ok("c")).unwrap();
+        app.append(&ok("b")).unwrap();
+        let (all, skipped) = read(&path, None).unwrap();
+        assert_eq!(all.keys().collect::<Vec<_>>(), ["a", "b", "c"]);
+        assert_eq!(skipped, 0);
+        // Not resuming starts from nothing.
+        assert!(prepare(&path, "h", false).unwrap().is_empty());
+        assert!(!path.exists());
+    }
 }
