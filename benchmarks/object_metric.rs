@@ -1,6 +1,6 @@
 //! Benchmark of the full object metric (`cargo bench --bench object_metric`).
 //!
-//! What is timed is the library's own per-sample path, `eval::gt_side_of_mesh`
+//! What is timed is the library's own per-sample path, `eval::gt_samples`
 //! then `eval::distances_of_cloud` then the F-score and Chamfer reduction:
 //! 30,000 area-weighted GT surface samples on a ~20K-face mesh and their
 //! index, 30,000 draws with replacement from a 16,384-point prediction (a
@@ -12,7 +12,7 @@
 //! wall time of 5,000 samples on 2 threads, and the OBJ read time.
 //! Figures vary with machine load: compare runs taken in the same session.
 
-use hortbench::eval::{EvalConfig, distances_of_cloud, gt_side_of_mesh};
+use hortbench::eval::{EvalConfig, distances_of_cloud, gt_samples};
 use hortbench::geometry::sampler::sample_surface;
 use hortbench::geometry::shapes::torus;
 use hortbench::geometry::vecmath::rigid;
@@ -34,7 +34,7 @@ fn main() {
     println!("mesh: {} vertices, {} faces; prediction: {} points; {} GT samples, {} draws", mesh.vertices.len(), mesh.faces.len(), pred.len(), cfg.gt_points, cfg.pred_points);
 
     let one = |id: &str| {
-        let gt = gt_side_of_mesh(mesh.clone(), id, &cfg);
+        let gt = gt_samples(&mesh, id, &cfg);
         let d = distances_of_cloud(&pred, &gt, id, &cfg);
         (fscore(&d, 5000), fscore(&d, 10000), chamfer_m2(&d))
     };

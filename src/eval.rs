@@ -140,15 +140,20 @@ pub fn gt_side(record: &Record, cfg: &EvalConfig) -> Result<GtSide, SampleFailur
 }
 
 /// Samples a valid GT mesh (stream `gt-surface` of `id`) and indexes the samples.
-pub fn gt_side_of_mesh(mesh: TriMesh, id: &str, cfg: &EvalConfig) -> GtSide {
+pub fn gt_samples(mesh: &TriMesh, id: &str, cfg: &EvalConfig) -> CloudIndex {
     let mut rng = Rng::for_stream(cfg.seed, "gt-surface", id);
-    let samples = sample_surface(&mesh, cfg.gt_points, &mut rng);
-    GtSide { mesh, index: CloudIndex::build(samples) }
+    CloudIndex::build(sample_surface(mesh, cfg.gt_points, &mut rng))
+}
+
+/// The GT side of a valid mesh: the mesh and its indexed samples ([`gt_samples`]).
+pub fn gt_side_of_mesh(mesh: TriMesh, id: &str, cfg: &EvalConfig) -> GtSide {
+    let index = gt_samples(&mesh, id, cfg);
+    GtSide { mesh, index }
 }
 
 /// Resamples a placed (camera-frame, non-empty) cloud with replacement
 /// (stream `pred-resample` of `id`) and measures it against the GT side.
-pub fn distances_of_cloud(points: &[[f32; 3]], gt: &GtSide, id: &str, cfg: &EvalConfig) -> DistanceSummary {
+pub fn distances_of_cloud(points: &[[f32; 3]], gt: &CloudIndex, id: &str, cfg: &EvalConfig) -> DistanceSummary {
     let mut rng = Rng::for_stream(cfg.seed, "pred-resample", id);
     let counts = resample_counts(points.len(), cfg.pred_points, &mut rng);
     let mut unique = Vec::new();
@@ -159,7 +164,7 @@ pub fn distances_of_cloud(points: &[[f32; 3]], gt: &GtSide, id: &str, cfg: &Eval
             weights.push(c);
         }
     }
-    distances::compute(&gt.index, unique, &weights)
+    distances::compute(gt, unique, &weights)
 }
 
 /// Scores one predictor on one record against its GT side.
@@ -182,7 +187,7 @@ pub fn score_one(record: &Record, gt: &GtSide, job: &Job<'_>, cfg: &EvalConfig) 
         }
     }
     let n_source = placed.points.len();
-    let d = distances_of_cloud(&placed.points, gt, &record.id, cfg);
+    let d = distances_of_cloud(&placed.points, &gt.index, &record.id, cfg);
     let center_error_mm = placed.center.map(|c| norm(sub(c, translation_of(&record.obj_transform))) * 1000.0);
     SampleResult { id: record.id.clone(), status: Status::Ok, reason: String::new(), n_pred_points: Some(n_source), center_error_mm, distances: Some(d) }
 }

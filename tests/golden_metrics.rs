@@ -10,7 +10,7 @@
 mod common;
 
 use hortbench::datasets::{HandSide, Record};
-use hortbench::eval::{EvalConfig, distances_of_cloud, gt_side_of_mesh};
+use hortbench::eval::{EvalConfig, distances_of_cloud, gt_samples};
 use hortbench::formats::hort_json::HortPrediction;
 use hortbench::formats::{npy, read_mesh};
 use hortbench::geometry::nearest::CloudIndex;
@@ -94,7 +94,7 @@ fn case2_resampling_distribution_matches_the_official_mean() {
     let (mut cds, mut f5s, mut f10s) = (Vec::new(), Vec::new(), Vec::new());
     for seed in 0..seeds {
         let cfg = EvalConfig { seed, ..EvalConfig::default() };
-        let gt = gt_side_of_mesh(mesh.clone(), &record.id, &cfg);
+        let gt = gt_samples(&mesh, &record.id, &cfg);
         let d = distances_of_cloud(&placed.points, &gt, &record.id, &cfg);
         cds.push(chamfer_m2(&d) * 1e3);
         f5s.push(fscore(&d, 5000));
