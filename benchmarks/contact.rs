@@ -17,6 +17,10 @@
 //! untimed warm-up runs. Figures vary with machine load: compare runs taken
 //! in the same session.
 
+// The binary's allocator, so the figures are those of `hortbench run`.
+#[global_allocator]
+static ALLOCATOR: hortbench::Allocator = hortbench::Allocator;
+
 use hortbench::datasets::synth::hand_template;
 use hortbench::geometry::alpha_shape::{DEFAULT_ALPHA_M, alpha_mesh};
 use hortbench::geometry::containment::Solid;

@@ -21,6 +21,10 @@
 //! machine, idle) is 5.45–6.14 s per forward; compare only figures taken
 //! side by side on the same machine and load.
 
+// The binary's allocator, so the figures are those of `hortbench run`.
+#[global_allocator]
+static ALLOCATOR: hortbench::Allocator = hortbench::Allocator;
+
 use hortbench::model::hort::{Checkpoint, HortConfig, HortInput, StageTimes, Trace};
 use std::path::PathBuf;
 use std::time::Instant;

@@ -11,6 +11,10 @@
 //! batches (`HORTBENCH_BENCH_REPS`, default 40). Figures vary with machine
 //! load: compare runs taken in the same session.
 
+// The binary's allocator, so the figures are those of `hortbench run`.
+#[global_allocator]
+static ALLOCATOR: hortbench::Allocator = hortbench::Allocator;
+
 use hortbench::datasets::HandSide;
 use hortbench::model::mano::{ManoModel, ManoOptions, ManoParams};
 use hortbench::rng::Rng;

@@ -12,6 +12,10 @@
 //! wall time of 5,000 samples on 2 threads, and the OBJ read time.
 //! Figures vary with machine load: compare runs taken in the same session.
 
+// The binary's allocator, so the figures are those of `hortbench run`.
+#[global_allocator]
+static ALLOCATOR: hortbench::Allocator = hortbench::Allocator;
+
 use hortbench::eval::{EvalConfig, distances_of_cloud, gt_samples};
 use hortbench::geometry::sampler::sample_surface;
 use hortbench::geometry::shapes::torus;

@@ -29,6 +29,13 @@ pub mod sweep;
 
 pub use error::{Error, Result};
 
+/// The allocator of the `hortbench` binary and of the benchmarks, each of
+/// which declares it with `#[global_allocator]` (a library does not impose
+/// one on its users). glibc's malloc gave freed arenas back to the system
+/// and page-faulted them in again on every sample; mimalloc keeps them for
+/// reuse (one contact sample: 5.6 → 4.3 ms; README, "Allocator").
+pub use mimalloc::MiMalloc as Allocator;
+
 /// The hortbench version string recorded in every run manifest.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
 

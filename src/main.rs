@@ -3,6 +3,9 @@
 
 use clap::Parser;
 
+#[global_allocator]
+static ALLOCATOR: hortbench::Allocator = hortbench::Allocator;
+
 fn main() {
     let cli = hortbench::cli::Cli::parse();
     let code = match hortbench::cli::dispatch(cli) {

@@ -11,10 +11,13 @@
 //!    widened to twice the typical query distance when a probe of the batch
 //!    finds the queries a cell or two away from the points (predictions
 //!    scattered around a GT surface);
-//! 2. a query that one ring of cells does not settle tries the blocks of two
-//!    and three rings on its own (same exactness test), and whatever is left
-//!    (outliers, badly placed predictions) goes to kiddo's exact kd-tree,
-//!    built on first use.
+//! 2. a query that its block does not settle keeps the nearest point found
+//!    there as an upper bound and scans, on its own, only the rows of cells
+//!    that lie closer than that bound ([`Grid::nearest_within`]: z layers and
+//!    y rows outwards from its cell, each row cut to the x range the bound
+//!    allows). A query whose block is empty (outliers, badly placed
+//!    predictions) tries the blocks of two and three rings the same way,
+//!    and what is left goes to kiddo's exact kd-tree, built on first use.
 //!
 //! The search runs in f32, like the official float32 pipeline; the squared
 //! distance to the neighbour found is then re-evaluated in f64 from the f32
@@ -79,6 +82,13 @@ struct Candidates {
     items: Vec<u32>,
 }
 
+/// The state of one query's search beyond its block: the least squared
+/// distance so far and its slot in the grid's arrays.
+struct Search {
+    best: f32,
+    slot: usize,
+}
+
 impl Grid {
     /// The grid with cells of about one point each over the bounding box
     /// (surface samples fill few cells, with several points each).
@@ -119,11 +129,17 @@ impl Grid {
     /// The cell coordinates of `q`, clamped into the grid.
     #[inline]
     fn cell(&self, q: &[f32; 3]) -> [usize; 3] {
-        let axis = |k: usize| {
-            let t = (q[k] - self.lo[k]) * self.inv_h;
-            if t <= 0.0 { 0 } else { (t as usize).min(self.dims[k] - 1) }
-        };
-        [axis(0), axis(1), axis(2)]
+        [self.axis_cell(q[0], 0), self.axis_cell(q[1], 1), self.axis_cell(q[2], 2)]
+    }
+
+    /// The cell index of coordinate `v` along axis `k`, clamped into the grid.
+    #[inline]
+    fn axis_cell(&self, v: f32, k: usize) -> usize {
+        let t = ((v - self.lo[k]) * self.inv_h).max(0.0).min((self.dims[k] - 1) as f32);
+        // SAFETY: t is finite (coordinates are, and inv_h is) and clamped
+        // into 0..dims, so the truncation is in range (and cheaper than the
+        // saturating `as`, which this hot path felt).
+        unsafe { t.to_int_unchecked::<u32>() as usize }
     }
 
     fn cell_index(&self, c: [usize; 3]) -> usize {
@@ -168,18 +184,106 @@ impl Grid {
                 out.items.extend_from_slice(&self.items[a..b]);
             }
         }
+        // Padding at +∞ (never nearer than anything) makes the length a
+        // multiple of 4, so the vector scan has no scalar tail.
+        while out.xs.len() % 4 != 0 {
+            out.xs.push(f32::INFINITY);
+            out.ys.push(f32::INFINITY);
+            out.zs.push(f32::INFINITY);
+            out.items.push(u32::MAX);
+        }
     }
 
-    /// The item nearest to `q` among the candidates, if it is provably the
-    /// nearest of all points (the candidates are the block `lo_c..=hi_c`).
+    /// The item nearest to `q` among the candidates (the block
+    /// `lo_c..=hi_c`): `Ok` if it is provably the nearest of all points,
+    /// else `Err` with its squared distance, an upper bound for the search
+    /// beyond the block (∞ when the block is empty).
     #[inline]
-    fn settle(&self, c: &Candidates, q: &[f32; 3], lo_c: [usize; 3], hi_c: [usize; 3]) -> Option<u32> {
+    fn settle(&self, c: &Candidates, q: &[f32; 3], lo_c: [usize; 3], hi_c: [usize; 3]) -> Result<u32, f32> {
         let guard = self.guard(q, lo_c, hi_c);
-        if guard <= 0.0 {
-            return None;
-        }
         let (best, at) = scan_min(&c.xs, &c.ys, &c.zs, q);
-        (at != usize::MAX && best < guard * guard).then(|| c.items[at])
+        if at != usize::MAX && guard > 0.0 && best < guard * guard { Ok(c.items[at]) } else { Err(best) }
+    }
+
+    /// The item nearest to `q` given `bound`, the squared distance to some
+    /// point (finite): only rows of cells that lie closer than the bound are
+    /// scanned, z layers and then y rows outwards from the cell of `q`, each
+    /// row cut to the x range that the bound, as it shrinks, still allows.
+    /// Every skip is decided on a lower bound of the distance (less the
+    /// grid's rounding margin), so the answer is exact.
+    fn nearest_within(&self, q: &[f32; 3], bound: f32) -> u32 {
+        let c = self.cell(q);
+        // Inflating the bound by a few ulps lets the point that gave it be
+        // found again, so the answer is always a scanned slot.
+        let mut s = Search { best: bound * (1.0 + 4.0 * f32::EPSILON) + f32::MIN_POSITIVE, slot: usize::MAX };
+        self.scan_layer(q, c, c[2], 0.0, &mut s);
+        for z in (0..c[2]).rev() {
+            let d = self.gap(q, c, 2, z);
+            if d * d >= s.best {
+                break;
+            }
+            self.scan_layer(q, c, z, d * d, &mut s);
+        }
+        for z in c[2] + 1..self.dims[2] {
+            let d = self.gap(q, c, 2, z);
+            if d * d >= s.best {
+                break;
+            }
+            self.scan_layer(q, c, z, d * d, &mut s);
+        }
+        self.items[s.slot]
+    }
+
+    /// A lower bound of the distance from `q` (in cell `c`) to the points
+    /// of layer `i` along axis `k`: 0 for its own layer.
+    #[inline]
+    fn gap(&self, q: &[f32; 3], c: [usize; 3], k: usize, i: usize) -> f32 {
+        let d = if i < c[k] {
+            q[k] - (self.lo[k] + (i + 1) as f32 * self.h)
+        } else if i > c[k] {
+            self.lo[k] + i as f32 * self.h - q[k]
+        } else {
+            0.0
+        };
+        (d - self.margin).max(0.0)
+    }
+
+    /// The rows of layer `z` (squared z gap `dz2`), outwards in y from the
+    /// row of `q` until a row lies beyond the bound.
+    #[inline]
+    fn scan_layer(&self, q: &[f32; 3], c: [usize; 3], z: usize, dz2: f32, s: &mut Search) {
+        self.scan_row(q, c, c[1], z, dz2, s);
+        for y in (0..c[1]).rev() {
+            if !self.scan_row(q, c, y, z, dz2, s) {
+                break;
+            }
+        }
+        for y in c[1] + 1..self.dims[1] {
+            if !self.scan_row(q, c, y, z, dz2, s) {
+                break;
+            }
+        }
+    }
+
+    /// Scans the x range of row (y, z) that the bound allows; false when the
+    /// whole row lies beyond it.
+    #[inline]
+    fn scan_row(&self, q: &[f32; 3], c: [usize; 3], y: usize, z: usize, dz2: f32, s: &mut Search) -> bool {
+        let dy = self.gap(q, c, 1, y);
+        let dyz = dz2 + dy * dy;
+        if dyz >= s.best {
+            return false;
+        }
+        let rx = (s.best - dyz).sqrt() + self.margin;
+        let row = self.cell_index([0, y, z]);
+        let (x0, x1) = (self.axis_cell(q[0] - rx, 0), self.axis_cell(q[0] + rx, 0));
+        let (a, b) = (self.starts[row + x0] as usize, self.starts[row + x1 + 1] as usize);
+        let (v, at) = scan_min(&self.xs[a..b], &self.ys[a..b], &self.zs[a..b], q);
+        if at != usize::MAX && (v < s.best || (v == s.best && a + at < s.slot)) {
+            s.best = v;
+            s.slot = a + at;
+        }
+        true
     }
 
     /// The item nearest to `q` if one of the blocks of `rings` rings
@@ -282,11 +386,15 @@ impl CloudIndex {
             g.gather(lo_c, hi_c, &mut buf);
             for &qi in group {
                 let q = &queries[qi as usize];
-                // The few queries one ring does not settle try two and three
-                // rings on their own; the kd-tree takes what is left.
+                // A query its block does not settle searches on from the
+                // nearest point found there. One whose block is empty tries
+                // the blocks of two and three rings; the kd-tree (built on
+                // first use, which costs more than all the rest) takes what
+                // is left.
                 let item = match g.settle(&buf, q, lo_c, hi_c) {
-                    Some(i) => i as usize,
-                    None => match g.nearest_in_rings(q, 2..=3) {
+                    Ok(i) => i as usize,
+                    Err(bound) if bound.is_finite() => g.nearest_within(q, bound) as usize,
+                    Err(_) => match g.nearest_in_rings(q, 2..=3) {
                         Some((i, _)) => i as usize,
                         None => self.tree_nearest(q),
                     },
@@ -363,15 +471,13 @@ mod simd {
             let mut av = [0i32; 4];
             _mm_storeu_ps(mv.as_mut_ptr(), m);
             _mm_storeu_si128(av.as_mut_ptr() as *mut __m128i, at);
-            let mut best = f32::INFINITY;
-            let mut best_at = usize::MAX;
-            for l in 0..4 {
-                if av[l] >= 0 && (mv[l] < best || (mv[l] == best && (av[l] as usize) < best_at)) {
-                    best = mv[l];
-                    best_at = av[l] as usize;
-                }
-            }
-            (best, best_at, n)
+            // Branch-free (these branches mispredicted often enough to
+            // show in profiles): the least value, then the least position
+            // holding it; a lane never updated holds ∞ and −1.
+            let best = mv[0].min(mv[1]).min(mv[2].min(mv[3]));
+            let pick = |l: usize| if mv[l] == best && av[l] >= 0 { av[l] } else { i32::MAX };
+            let at = pick(0).min(pick(1)).min(pick(2).min(pick(3)));
+            (best, if at == i32::MAX { usize::MAX } else { at as usize }, n)
         }
     }
 }
@@ -437,6 +543,27 @@ mod tests {
             let want = brute_force_nearest_sq(&b, &a);
             assert_close(&ib.nearest_sq(&a), &want);
             assert_close(&ib.nearest_sq_tree_only(&a), &want);
+        }
+    }
+
+    #[test]
+    fn search_beyond_the_block_is_exact() {
+        // Queries 0–12 mm above and below a 1 mm lattice plane: most lie
+        // farther from it than their block's guard, so they go on to
+        // `nearest_within`; a loose start bound must give the same answer.
+        let plane: Vec<[f32; 3]> = (0..3600).map(|i| [(i % 60) as f32 * 1e-3, (i / 60) as f32 * 1e-3, 0.5]).collect();
+        let mut rng = Rng::new(17);
+        let q: Vec<[f32; 3]> = (0..2000)
+            .map(|_| [(rng.uniform() * 0.07 - 0.005) as f32, (rng.uniform() * 0.07 - 0.005) as f32, (0.5 + (rng.uniform() - 0.5) * 0.024) as f32])
+            .collect();
+        let idx = CloudIndex::build(plane.clone());
+        let want = brute_force_nearest_sq(&plane, &q);
+        assert_close(&idx.nearest_sq(&q), &want);
+        let g = &idx.grid;
+        for (qi, p) in q.iter().enumerate() {
+            let item = g.nearest_within(p, 1.0) as usize;
+            let got = sq_dist_f64(p, &plane[item]);
+            assert!((got - want[qi]).abs() <= 1e-6 * want[qi].max(1e-12), "{qi}: {got} vs {}", want[qi]);
         }
     }
 

@@ -35,11 +35,12 @@ pub fn sample_surface(mesh: &TriMesh, n: usize, rng: &mut Rng) -> Vec<[f32; 3]> 
         .into_iter()
         .map(|fi| {
             let [v0, v1, v2] = mesh.triangle(fi);
-            let (mut a, mut b) = (rng.uniform(), rng.uniform());
-            if a + b > 1.0 {
-                a = 1.0 - a;
-                b = 1.0 - b;
-            }
+            let (a, b) = (rng.uniform(), rng.uniform());
+            // (a, b) → (1 − a, 1 − b) when a + b > 1, without a branch (it
+            // is taken half the time, at random): s = ±1, t = 0 or 1.
+            let flip = (a + b > 1.0) as u8 as f64;
+            let (s, t) = (1.0 - 2.0 * flip, flip);
+            let (a, b) = (t + s * a, t + s * b);
             let p = |k: usize| v0[k] + a * (v1[k] - v0[k]) + b * (v2[k] - v0[k]);
             [p(0) as f32, p(1) as f32, p(2) as f32]
         })

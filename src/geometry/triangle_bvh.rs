@@ -98,8 +98,8 @@ impl TriangleBvh {
         let mut chi = [f64::NEG_INFINITY; 3];
         for c in &centroid {
             for k in 0..3 {
-                clo[k] = clo[k].min(c[k]);
-                chi[k] = chi[k].max(c[k]);
+                clo[k] = if c[k] < clo[k] { c[k] } else { clo[k] };
+                chi[k] = if c[k] > chi[k] { c[k] } else { chi[k] };
             }
         }
         // 10 bits per axis (a 1024³ grid) is plenty for coherent leaves; the
@@ -139,19 +139,21 @@ impl TriangleBvh {
             let mut lo = [f64::INFINITY; 3];
             let mut hi = [f64::NEG_INFINITY; 3];
             if n.count > 0 {
+                // Plain comparisons, not f64::min/max (whose NaN rules cost
+                // here): the corners are finite (TriMesh::validate).
                 for t in &corners[n.first as usize..(n.first + n.count) as usize] {
                     for v in t {
                         for k in 0..3 {
-                            lo[k] = lo[k].min(v[k]);
-                            hi[k] = hi[k].max(v[k]);
+                            lo[k] = if v[k] < lo[k] { v[k] } else { lo[k] };
+                            hi[k] = if v[k] > hi[k] { v[k] } else { hi[k] };
                         }
                     }
                 }
             } else {
                 let (l, r) = (nodes[n.first as usize], nodes[n.first as usize + 1]);
                 for k in 0..3 {
-                    lo[k] = l.lo[k].min(r.lo[k]);
-                    hi[k] = l.hi[k].max(r.hi[k]);
+                    lo[k] = if r.lo[k] < l.lo[k] { r.lo[k] } else { l.lo[k] };
+                    hi[k] = if r.hi[k] > l.hi[k] { r.hi[k] } else { l.hi[k] };
                 }
             }
             nodes[ni].lo = lo;
@@ -228,24 +230,25 @@ impl TriangleBvh {
     }
 }
 
-/// Sorts by the upper 32 bits, stably (least-significant-digit radix sort,
-/// four byte passes), so equal keys keep their order.
+/// Sorts by the 30-bit key in bits 32..62, stably (least-significant-digit
+/// radix sort, three passes of 10 bits), so equal keys keep their order.
 fn radix_sort_high(v: &mut Vec<u64>) {
+    debug_assert!(v.iter().all(|&x| x >> 62 == 0), "keys have 30 bits");
     let mut tmp = vec![0u64; v.len()];
-    for pass in 0..4 {
-        let shift = 32 + 8 * pass;
-        let mut count = [0usize; 257];
+    for pass in 0..3 {
+        let shift = 32 + 10 * pass;
+        let mut count = [0usize; 1025];
         for &x in v.iter() {
-            count[((x >> shift) & 0xff) as usize + 1] += 1;
+            count[((x >> shift) & 0x3ff) as usize + 1] += 1;
         }
         if count[1..].iter().any(|&c| c == v.len()) {
             continue;
         }
-        for i in 0..256 {
+        for i in 0..1024 {
             count[i + 1] += count[i];
         }
         for &x in v.iter() {
-            let b = ((x >> shift) & 0xff) as usize;
+            let b = ((x >> shift) & 0x3ff) as usize;
             tmp[count[b]] = x;
             count[b] += 1;
         }
