@@ -70,17 +70,20 @@ impl Rng {
     }
 
     /// A uniform index in `0..n` (`n > 0`), by Lemire's multiply-and-reject
-    /// method (exactly uniform).
+    /// method (exactly uniform). The rejection threshold (2⁶⁴ − n) mod n is
+    /// below n, so its division is only needed when the low word is: the
+    /// same draws are accepted, without a 64-bit division per call.
     pub fn index(&mut self, n: usize) -> usize {
         assert!(n > 0, "index range must be non-empty");
         let n = n as u64;
-        let threshold = n.wrapping_neg() % n;
-        loop {
-            let m = (self.next_u64() as u128) * (n as u128);
-            if (m as u64) >= threshold {
-                return (m >> 64) as usize;
+        let mut m = (self.next_u64() as u128) * (n as u128);
+        if (m as u64) < n {
+            let threshold = n.wrapping_neg() % n;
+            while (m as u64) < threshold {
+                m = (self.next_u64() as u128) * (n as u128);
             }
         }
+        (m >> 64) as usize
     }
 
     /// A standard normal draw (Box–Muller; the second value of each pair is
@@ -129,6 +132,28 @@ mod tests {
         }
         for h in hist {
             assert!((h as f64 - 10_000.0).abs() < 500.0, "{hist:?}");
+        }
+    }
+
+    #[test]
+    fn index_draws_equal_the_plain_rejection_loop() {
+        // The division-saving form must accept and reject exactly the draws
+        // of the textbook loop, so every stream keeps its values; n near
+        // 2^63 rejects about half of the draws.
+        fn reference(r: &mut Rng, n: u64) -> usize {
+            let threshold = n.wrapping_neg() % n;
+            loop {
+                let m = (r.next_u64() as u128) * (n as u128);
+                if (m as u64) >= threshold {
+                    return (m >> 64) as usize;
+                }
+            }
+        }
+        for n in [1u64, 2, 3, 7, 16_384, 1 << 40, (1 << 63) + 1, u64::MAX] {
+            let (mut a, mut b) = (Rng::new(11), Rng::new(11));
+            for _ in 0..2000 {
+                assert_eq!(a.index(n as usize), reference(&mut b, n), "n = {n}");
+            }
         }
     }
 

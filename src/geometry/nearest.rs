@@ -8,9 +8,9 @@
 //!    nearest point found is closer than the distance from the query to the
 //!    outside of the block, no point outside can be nearer: the answer is
 //!    exact. The cell width is the mean point spacing of the bounding box,
-//!    widened to twice the typical query distance when a probe of the batch
-//!    finds the queries a cell or two away from the points (predictions
-//!    scattered around a GT surface);
+//!    widened to 2.5 times the typical query distance when a probe of the
+//!    batch finds the queries up to four cells away from the points
+//!    (predictions scattered around a GT surface);
 //! 2. a query that its block does not settle keeps the nearest point found
 //!    there as an upper bound and scans, on its own, only the rows of cells
 //!    that lie closer than that bound ([`Grid::nearest_within`]: z layers and
@@ -34,6 +34,14 @@ type Tree = KdTree<f32, u32, Eytzinger, FlatVec<f32, u32, 3, 16>, 3, 16>;
 
 /// Most cells per axis.
 const MAX_CELLS_PER_AXIS: usize = 512;
+/// Widened cells are this many times the probed median distance m, and a
+/// batch is widened while m is at most `WIDEN_UP_TO` default cells. Measured
+/// on the object-metric benchmark's cloud (30,000 surface samples, queries
+/// with 3 mm and 1 cm noise; 2026-12-15): factor 2.5 beat 1.5, 2 and 3
+/// (2.7 vs 3.0 ms for the 3 mm direction), and widening up to 4 cells
+/// instead of 2 halved the 1 cm case (23 → 12 ms) and changed nothing else.
+const WIDEN_FACTOR: f64 = 2.5;
+const WIDEN_UP_TO: f32 = 4.0;
 /// Queries probed to choose the cell width of a batch.
 const PROBES: usize = 256;
 
@@ -119,9 +127,15 @@ impl Grid {
         let keys: Vec<u32> = points.iter().map(|p| g.cell_index(g.cell(p)) as u32).collect();
         let (starts, order) = bucket_order(&keys, dims[0] * dims[1] * dims[2]);
         g.starts = starts;
-        g.xs = order.iter().map(|&i| points[i as usize][0]).collect();
-        g.ys = order.iter().map(|&i| points[i as usize][1]).collect();
-        g.zs = order.iter().map(|&i| points[i as usize][2]).collect();
+        // One pass over the (random-order) points fills all three arrays.
+        let (mut xs, mut ys, mut zs) = (Vec::with_capacity(order.len()), Vec::with_capacity(order.len()), Vec::with_capacity(order.len()));
+        for &i in &order {
+            let p = points[i as usize];
+            xs.push(p[0]);
+            ys.push(p[1]);
+            zs.push(p[2]);
+        }
+        (g.xs, g.ys, g.zs) = (xs, ys, zs);
         g.items = order;
         g
     }
@@ -352,20 +366,21 @@ impl CloudIndex {
 
     /// A grid with wider cells for this batch when its queries lie at some
     /// distance from the points: if the median nearest-point distance m of
-    /// evenly spaced probe queries is between h/2 and 2h (h the cell width),
-    /// cells of width 2m settle most queries in one block. Farther batches
-    /// are left to the kd-tree, nearer ones to the default grid.
+    /// evenly spaced probe queries is between h/2 and [`WIDEN_UP_TO`]·h (h
+    /// the cell width), cells of width [`WIDEN_FACTOR`]·m settle most
+    /// queries in one block. Farther batches (whose probes mostly find
+    /// nothing within three rings) and nearer ones keep the default grid.
     fn grid_for(&self, queries: &[[f32; 3]]) -> Option<Grid> {
         let step = (queries.len() / PROBES).max(1);
         let mut d: Vec<f32> = queries.iter().step_by(step).map(|q| self.grid.probe(q).unwrap_or(f32::INFINITY)).collect();
         d.sort_by(f32::total_cmp);
         let m = *d.get(d.len() / 2)?;
         let h = self.grid.h;
-        if !(m > 0.5 * h && m <= 2.0 * h) {
+        if !(m > 0.5 * h && m <= WIDEN_UP_TO * h) {
             return None;
         }
         let ext = [0, 1, 2].map(|k| self.grid.dims[k] as f64 * h as f64);
-        Some(Grid::new(&self.points, self.grid.lo, ext, 2.0 * m as f64))
+        Some(Grid::new(&self.points, self.grid.lo, ext, WIDEN_FACTOR * m as f64))
     }
 
     /// For every query, the squared distance (m², f64) to its nearest indexed point.
@@ -419,6 +434,18 @@ impl CloudIndex {
 fn scan_min(xs: &[f32], ys: &[f32], zs: &[f32], q: &[f32; 3]) -> (f32, usize) {
     let n = xs.len().min(ys.len()).min(zs.len());
     #[cfg(target_arch = "x86_64")]
+    if simd::has_avx512() {
+        // SAFETY: the CPU has AVX-512F (checked at run time).
+        return unsafe { simd::scan_min_avx512(&xs[..n], &ys[..n], &zs[..n], q) };
+    }
+    scan_min_baseline(&xs[..n], &ys[..n], &zs[..n], q)
+}
+
+/// [`scan_min`] without AVX-512: SSE2 four at a time, then the scalar tail.
+#[inline]
+fn scan_min_baseline(xs: &[f32], ys: &[f32], zs: &[f32], q: &[f32; 3]) -> (f32, usize) {
+    let n = xs.len().min(ys.len()).min(zs.len());
+    #[cfg(target_arch = "x86_64")]
     let (mut best, mut best_at, done) = simd::scan_min_sse2(&xs[..n], &ys[..n], &zs[..n], q);
     #[cfg(not(target_arch = "x86_64"))]
     let (mut best, mut best_at, done) = (f32::INFINITY, usize::MAX, 0usize);
@@ -435,8 +462,65 @@ fn scan_min(xs: &[f32], ys: &[f32], zs: &[f32], q: &[f32; 3]) -> (f32, usize) {
 
 #[cfg(target_arch = "x86_64")]
 mod simd {
-    //! SSE2 (part of every x86-64 CPU) scan of four candidates at a time.
+    //! Vector scans: SSE2 (part of every x86-64 CPU), four candidates at a
+    //! time, and AVX-512F, sixteen at a time with a masked tail, chosen at
+    //! run time. Both compute each lane as the scalar code does (no fused
+    //! multiply-add), so every path gives the same distances and the same
+    //! first minimum.
     use std::arch::x86_64::*;
+
+    /// Whether this CPU has AVX-512F (std caches the detection).
+    #[inline]
+    pub(super) fn has_avx512() -> bool {
+        std::arch::is_x86_feature_detected!("avx512f")
+    }
+
+    /// The least value and its first position over all candidates
+    /// (`usize::MAX` when there are none).
+    ///
+    /// # Safety
+    /// The CPU must have AVX-512F ([`has_avx512`]); the slices must have
+    /// equal lengths.
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn scan_min_avx512(xs: &[f32], ys: &[f32], zs: &[f32], q: &[f32; 3]) -> (f32, usize) {
+        let n = xs.len();
+        debug_assert!(ys.len() == n && zs.len() == n);
+        let (qx, qy, qz) = (_mm512_set1_ps(q[0]), _mm512_set1_ps(q[1]), _mm512_set1_ps(q[2]));
+        let d2 = |x: __m512, y: __m512, z: __m512| {
+            let (dx, dy, dz) = (_mm512_sub_ps(x, qx), _mm512_sub_ps(y, qy), _mm512_sub_ps(z, qz));
+            _mm512_add_ps(_mm512_add_ps(_mm512_mul_ps(dx, dx), _mm512_mul_ps(dy, dy)), _mm512_mul_ps(dz, dz))
+        };
+        let mut m = _mm512_set1_ps(f32::INFINITY);
+        let mut at = _mm512_set1_epi32(-1);
+        let mut idx = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+        let sixteen = _mm512_set1_epi32(16);
+        let mut i = 0;
+        // SAFETY (loads): full loads read 16 floats at i + 16 ≤ n; the tail
+        // load is masked to the n − i < 16 floats left.
+        while i + 16 <= n {
+            let v = unsafe { d2(_mm512_loadu_ps(xs.as_ptr().add(i)), _mm512_loadu_ps(ys.as_ptr().add(i)), _mm512_loadu_ps(zs.as_ptr().add(i))) };
+            let better = _mm512_cmp_ps_mask::<_CMP_LT_OQ>(v, m);
+            m = _mm512_mask_mov_ps(m, better, v);
+            at = _mm512_mask_mov_epi32(at, better, idx);
+            idx = _mm512_add_epi32(idx, sixteen);
+            i += 16;
+        }
+        if i < n {
+            let k: __mmask16 = ((1u32 << (n - i)) - 1) as u16;
+            let v = unsafe {
+                d2(_mm512_maskz_loadu_ps(k, xs.as_ptr().add(i)), _mm512_maskz_loadu_ps(k, ys.as_ptr().add(i)), _mm512_maskz_loadu_ps(k, zs.as_ptr().add(i)))
+            };
+            let better = _mm512_mask_cmp_ps_mask::<_CMP_LT_OQ>(k, v, m);
+            m = _mm512_mask_mov_ps(m, better, v);
+            at = _mm512_mask_mov_epi32(at, better, idx);
+        }
+        // The least value, then the least position holding it (lanes never
+        // updated hold ∞ and −1: all of them when nothing was found).
+        let best = _mm512_reduce_min_ps(m);
+        let eq = _mm512_cmp_ps_mask::<_CMP_EQ_OQ>(m, _mm512_set1_ps(best));
+        let first = _mm512_reduce_min_epi32(_mm512_mask_mov_epi32(_mm512_set1_epi32(i32::MAX), eq, at));
+        (best, if first < 0 || first == i32::MAX { usize::MAX } else { first as usize })
+    }
 
     /// The minimum over the first multiple-of-4 candidates: (value, first
     /// position, number of candidates covered).
@@ -570,7 +654,7 @@ mod tests {
     #[test]
     fn simd_scan_equals_scalar_scan() {
         let mut rng = Rng::new(21);
-        for n in [0usize, 1, 3, 4, 5, 8, 13, 64, 101] {
+        for n in [0usize, 1, 3, 4, 5, 8, 13, 15, 16, 17, 31, 32, 33, 64, 101] {
             let pts = cloud(&mut rng, n, 0.01);
             // Duplicates make ties.
             let pts: Vec<[f32; 3]> = pts.iter().chain(pts.iter()).copied().collect();
@@ -585,6 +669,7 @@ mod tests {
                     }
                 }
                 assert_eq!(scan_min(&xs, &ys, &zs, &q), want, "n {n}");
+                assert_eq!(scan_min_baseline(&xs, &ys, &zs, &q), want, "n {n} (SSE2)");
             }
         }
     }
