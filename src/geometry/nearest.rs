@@ -55,12 +55,16 @@ fn bucket_order(keys: &[u32], n_keys: usize) -> (Vec<u32>, Vec<u32>) {
     for i in 0..n_keys {
         starts[i + 1] += starts[i];
     }
-    let mut fill = starts.clone();
+    // Scatter with starts[k] as the cursor of key k: afterwards starts[k]
+    // is the old starts[k + 1], so one shift restores the table (no copy of
+    // it, which has one entry per grid cell).
     let mut order = vec![0u32; keys.len()];
     for (i, &k) in keys.iter().enumerate() {
-        order[fill[k as usize] as usize] = i as u32;
-        fill[k as usize] += 1;
+        order[starts[k as usize] as usize] = i as u32;
+        starts[k as usize] += 1;
     }
+    starts.copy_within(0..n_keys, 1);
+    starts[0] = 0;
     (starts, order)
 }
 
@@ -518,7 +522,14 @@ mod simd {
         // updated hold ∞ and −1: all of them when nothing was found).
         let best = _mm512_reduce_min_ps(m);
         let eq = _mm512_cmp_ps_mask::<_CMP_EQ_OQ>(m, _mm512_set1_ps(best));
-        let first = _mm512_reduce_min_epi32(_mm512_mask_mov_epi32(_mm512_set1_epi32(i32::MAX), eq, at));
+        let first = if eq.count_ones() == 1 {
+            // One lane holds the least value (the usual case): read it.
+            let mut lanes = [0i32; 16];
+            unsafe { _mm512_storeu_epi32(lanes.as_mut_ptr(), at) };
+            lanes[eq.trailing_zeros() as usize]
+        } else {
+            _mm512_reduce_min_epi32(_mm512_mask_mov_epi32(_mm512_set1_epi32(i32::MAX), eq, at))
+        };
         (best, if first < 0 || first == i32::MAX { usize::MAX } else { first as usize })
     }
 
