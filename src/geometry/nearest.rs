@@ -212,15 +212,15 @@ impl Grid {
         }
     }
 
-    /// The item nearest to `q` among the candidates (the block
-    /// `lo_c..=hi_c`): `Ok` if it is provably the nearest of all points,
-    /// else `Err` with its squared distance, an upper bound for the search
-    /// beyond the block (∞ when the block is empty).
+    /// The point nearest to `q` among the candidates (the block
+    /// `lo_c..=hi_c`), as its coordinates: `Ok` if it is provably the
+    /// nearest of all points, else `Err` with its squared distance, an upper
+    /// bound for the search beyond the block (∞ when the block is empty).
     #[inline]
-    fn settle(&self, c: &Candidates, q: &[f32; 3], lo_c: [usize; 3], hi_c: [usize; 3]) -> Result<u32, f32> {
+    fn settle(&self, c: &Candidates, q: &[f32; 3], lo_c: [usize; 3], hi_c: [usize; 3]) -> Result<[f32; 3], f32> {
         let guard = self.guard(q, lo_c, hi_c);
         let (best, at) = scan_min(&c.xs, &c.ys, &c.zs, q);
-        if at != usize::MAX && guard > 0.0 && best < guard * guard { Ok(c.items[at]) } else { Err(best) }
+        if at != usize::MAX && guard > 0.0 && best < guard * guard { Ok([c.xs[at], c.ys[at], c.zs[at]]) } else { Err(best) }
     }
 
     /// The item nearest to `q` given `bound`, the squared distance to some
@@ -410,15 +410,18 @@ impl CloudIndex {
                 // the blocks of two and three rings; the kd-tree (built on
                 // first use, which costs more than all the rest) takes what
                 // is left.
-                let item = match g.settle(&buf, q, lo_c, hi_c) {
-                    Ok(i) => i as usize,
-                    Err(bound) if bound.is_finite() => g.nearest_within(q, bound) as usize,
+                // (The settled point's coordinates come from the block
+                // buffer, already in cache: the same f32 values as
+                // `self.points[item]`.)
+                let p = match g.settle(&buf, q, lo_c, hi_c) {
+                    Ok(p) => p,
+                    Err(bound) if bound.is_finite() => self.points[g.nearest_within(q, bound) as usize],
                     Err(_) => match g.nearest_in_rings(q, 2..=3) {
-                        Some((i, _)) => i as usize,
-                        None => self.tree_nearest(q),
+                        Some((i, _)) => self.points[i as usize],
+                        None => self.points[self.tree_nearest(q)],
                     },
                 };
-                out[qi as usize] = sq_dist_f64(q, &self.points[item]);
+                out[qi as usize] = sq_dist_f64(q, &p);
             }
         }
         out
