@@ -38,3 +38,20 @@ fn splits_verify_matches_synth_and_flags_a_different_id_list() {
         assert!(out.contains(s), "{s} not in {out}");
     }
 }
+
+#[test]
+fn inspect_and_verify_share_the_run_dataset_flags() {
+    // `inspect` and `splits verify` take the same flags as `run`: synth
+    // needs no --root (generated in the cache folder), the others do.
+    let tmp = tempfile::tempdir().unwrap();
+    let cache = tmp.path().join("cache");
+    let o = common::hortbench(&["inspect", "--cache-dir", cache.to_str().unwrap(), "--limit", "2"]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v.as_array().map(Vec::len), Some(2));
+    let o = common::hortbench(&["splits", "verify", "--cache-dir", cache.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stdout));
+    let o = common::hortbench(&["splits", "verify", "--dataset", "dexycb"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--dataset dexycb needs --root"));
+}

@@ -2,7 +2,7 @@
 //! stdout), with a summary of each GT object mesh as the scorer sees it
 //! (camera frame, metres), to check a loader against the data by eye.
 
-use super::dataset_args::DatasetArgs;
+use super::run::SplitArgs;
 use crate::datasets::Record;
 use crate::datasets::catalog::DatasetName;
 use crate::datasets::source::{LayoutKind, detect, open};
@@ -16,7 +16,7 @@ use serde_json::{Value, json};
 pub struct InspectArgs {
     /// The dataset split.
     #[command(flatten)]
-    pub data: DatasetArgs,
+    pub data: SplitArgs,
     /// Only the sample with this name or annotation id.
     #[arg(long)]
     pub id: Option<String>,
@@ -75,7 +75,7 @@ pub fn record_json(r: &Record) -> Value {
 
 /// Runs `hortbench inspect`.
 pub fn inspect(a: InspectArgs) -> Result<i32> {
-    let src = a.data.source();
+    let src = a.data.source()?;
     let records = match open(&src) {
         Ok(ds) => ds.records,
         // MOW's objects need no MANO: show them, and say what the hand needs.

@@ -4,7 +4,6 @@
 //! (usage, I/O, broken configuration) also exit with 2, in `main.rs`.
 
 pub mod compare;
-pub mod dataset_args;
 pub mod import;
 pub mod inspect;
 pub mod merge;

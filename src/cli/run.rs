@@ -24,7 +24,8 @@ use std::path::PathBuf;
 pub use crate::datasets::catalog::DatasetName;
 
 /// The dataset split a command works on: shared by `run`, `sweep`,
-/// `validate` and `import`, so that all of them load it the same way.
+/// `validate`, `import`, `inspect` and `splits verify`, so that all of them
+/// load it the same way.
 #[derive(Args, Debug, Clone)]
 pub struct SplitArgs {
     /// The dataset.
@@ -59,6 +60,27 @@ pub struct SplitArgs {
     /// Number of samples of the generated synth benchmark.
     #[arg(long, default_value_t = synth::DEFAULT_COUNT)]
     pub synth_count: usize,
+}
+
+impl SplitArgs {
+    /// The source these arguments select. `--root` is required except for
+    /// synth, whose benchmark is generated in the cache folder if missing.
+    pub fn source(&self) -> Result<Source> {
+        let root = match (&self.root, self.dataset) {
+            (Some(r), _) => r.clone(),
+            (None, DatasetName::Synth) => synth::ensure(&super::cache_dir(self.cache_dir.clone()), self.synth_seed, self.synth_count)?,
+            (None, other) => return Err(Error::Config(format!("--dataset {} needs --root", other.as_str()))),
+        };
+        Ok(Source {
+            dataset: self.dataset,
+            split: self.split.clone().unwrap_or_else(|| self.dataset.default_split().to_string()),
+            root,
+            layout: self.layout,
+            split_file: self.split_file.clone(),
+            frame_list: self.frame_list.clone(),
+            mano: std::sync::Arc::new(crate::datasets::hands::ManoDir::new(self.mano_dir.clone())),
+        })
+    }
 }
 
 /// Built-in models of `run --model`.
@@ -323,17 +345,8 @@ pub(crate) fn load_dataset(a: &SplitArgs) -> Result<(Dataset, BTreeMap<String, S
             };
             Ok((layout::load(&root, &synth::layout())?, generator))
         }
-        other => {
-            let root = a.root.clone().ok_or_else(|| Error::Config(format!("--dataset {} needs --root", other.as_str())))?;
-            let src = Source {
-                dataset: other,
-                split: a.split.clone().unwrap_or_else(|| other.default_split().to_string()),
-                root,
-                layout: a.layout,
-                split_file: a.split_file.clone(),
-                frame_list: a.frame_list.clone(),
-                mano: std::sync::Arc::new(crate::datasets::hands::ManoDir::new(a.mano_dir.clone())),
-            };
+        _ => {
+            let src = a.source()?;
             let ds = crate::datasets::source::open(&src)?;
             let kind = crate::datasets::source::detect(&src)?;
             let g = BTreeMap::from([("layout".to_string(), format!("{kind:?}").to_lowercase())]);

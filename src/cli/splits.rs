@@ -1,7 +1,7 @@
 //! `hortbench splits`: list the shipped split definitions, or verify that a
 //! dataset root yields a split's expected ids (count and sha256 of the sorted ids).
 
-use super::dataset_args::DatasetArgs;
+use super::run::SplitArgs;
 use crate::datasets::catalog::{split_spec, split_specs};
 use crate::datasets::source::{detect, open};
 use crate::Result;
@@ -22,7 +22,7 @@ pub enum SplitsAction {
     List,
     /// Recompute a split's ids from a dataset root and compare them with its
     /// definition. Exit code 0: equal; 1: different; 2: error.
-    Verify(DatasetArgs),
+    Verify(SplitArgs),
 }
 
 /// Runs `hortbench splits`.
@@ -39,7 +39,7 @@ pub fn splits(a: SplitsArgs) -> Result<i32> {
             Ok(0)
         }
         SplitsAction::Verify(d) => {
-            let src = d.source();
+            let src = d.source()?;
             let spec = split_spec(src.dataset, &src.split)?;
             let kind = detect(&src)?;
             let ds = open(&src)?;
