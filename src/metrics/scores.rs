@@ -33,12 +33,20 @@ pub fn value(metric: Metric, d: &DistanceSummary, center_error_mm: Option<f64>) 
 /// Mean, median and count of the finite values.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Reduced {
-    /// Arithmetic mean (NaN when there are no values).
+    /// Arithmetic mean (NaN when there are no values; JSON writes NaN as
+    /// `null`, which reads back as NaN).
+    #[serde(deserialize_with = "nan_if_null")]
     pub mean: f64,
     /// Median (mean of the two middle values for an even count).
+    #[serde(deserialize_with = "nan_if_null")]
     pub median: f64,
     /// Number of values reduced.
     pub count: usize,
+}
+
+/// Reads a number, or `null` (how serde_json writes NaN) as NaN.
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<f64, D::Error> {
+    Ok(<Option<f64> as serde::Deserialize>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 /// Reduces values in the given order (the caller sorts samples by id, so the
@@ -58,6 +66,20 @@ pub fn reduce(values: &[f64]) -> Reduced {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn reduced_reads_back_from_json_with_nan_as_null() {
+        // summary.json writes a mean without values as null; `report` and
+        // `compare` read the same struct back.
+        for r in [Reduced { mean: 0.25, median: 0.5, count: 3 }, reduce(&[])] {
+            let text = serde_json::to_string(&r).unwrap();
+            let back: Reduced = serde_json::from_str(&text).unwrap();
+            assert_eq!(back.count, r.count);
+            assert!(back.mean == r.mean || (back.mean.is_nan() && r.mean.is_nan()), "{text}");
+            assert!(back.median == r.median || (back.median.is_nan() && r.median.is_nan()), "{text}");
+        }
+        assert!(serde_json::to_string(&reduce(&[])).unwrap().contains("\"mean\":null"));
+    }
     use crate::metrics::distances::DirectionSummary;
 
     #[test]

@@ -50,8 +50,9 @@ pub struct RunReport {
     pub manifest: manifest::Manifest,
 }
 
-/// Counts and reduced metrics of a run.
-#[derive(Clone, Debug, Serialize)]
+/// Counts and reduced metrics of a run: `summary.json`, written by the run
+/// and read back by `report` and `compare` ([`runs::StoredRun`]).
+#[derive(Clone, Debug, Serialize, serde::Deserialize)]
 pub struct Summary {
     /// Method name.
     pub method: String,
@@ -68,21 +69,23 @@ pub struct Summary {
     /// Samples that could not be scored.
     pub invalid: usize,
     /// Prediction files not in the split.
+    #[serde(default)]
     pub extra_predictions: usize,
     /// Per metric id: mean and median over the scored samples with a value.
     pub metrics: BTreeMap<String, Reduced>,
     /// Per metric id: unit.
     pub units: BTreeMap<String, String>,
     /// Per metric id: the exact definition.
+    #[serde(default)]
     pub definitions: BTreeMap<String, String>,
     /// Counts of the contact stage, when the run scores contact.
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub contact: Option<ContactSummary>,
 }
 
 /// What the contact stage did over a run's samples: how many samples got
 /// each contact status, and which containment test each mesh was judged by.
-#[derive(Clone, Debug, Default, Serialize)]
+#[derive(Clone, Debug, Default, Serialize, serde::Deserialize)]
 pub struct ContactSummary {
     /// Samples per contact status (`ok`, `no_hand_mesh`, …); scored samples only.
     pub statuses: BTreeMap<String, usize>,

@@ -3,51 +3,16 @@
 //! and `compare` work on these files only, so a run folder copied to another
 //! machine (or saved as a named baseline) is all they need.
 
+use super::Summary;
 use super::manifest::{self, Manifest};
 use crate::formats::csv_records;
 use crate::metrics::Metric;
 use crate::{Error, Result};
-use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// The files that make a folder a run folder.
 pub const RUN_FILES: [&str; 3] = ["summary.json", "run.toml", "per_sample.csv"];
-
-/// A reduced metric as stored in `summary.json` (a mean without values is
-/// written as `null`).
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
-pub struct StoredReduced {
-    /// Mean over the scored samples with a value.
-    pub mean: Option<f64>,
-    /// Median.
-    pub median: Option<f64>,
-    /// Number of values.
-    pub count: usize,
-}
-
-/// `summary.json` as read back.
-#[derive(Clone, Debug, Deserialize)]
-pub struct StoredSummary {
-    /// Method name.
-    pub method: String,
-    /// Dataset name.
-    pub dataset: String,
-    /// Split name.
-    pub split: String,
-    /// Split ids.
-    pub samples: usize,
-    /// Samples scored.
-    pub ok: usize,
-    /// Split ids without a prediction.
-    pub missing: usize,
-    /// Samples that could not be scored.
-    pub invalid: usize,
-    /// Per metric id: the reduction.
-    pub metrics: BTreeMap<String, StoredReduced>,
-    /// Per metric id: the unit.
-    pub units: BTreeMap<String, String>,
-}
 
 /// One finished run folder.
 #[derive(Clone, Debug)]
@@ -55,7 +20,7 @@ pub struct StoredRun {
     /// The folder.
     pub dir: PathBuf,
     /// Its `summary.json`.
-    pub summary: StoredSummary,
+    pub summary: Summary,
     /// Its `run.toml`.
     pub manifest: Manifest,
 }
@@ -65,7 +30,7 @@ impl StoredRun {
     pub fn read(dir: &Path) -> Result<StoredRun> {
         let path = dir.join("summary.json");
         let bytes = crate::error::read_file(&path)?;
-        let summary: StoredSummary =
+        let summary: Summary =
             serde_json::from_slice(&bytes).map_err(|e| Error::format(&path, format!("not a hortbench summary (a single run's summary.json): {e}")))?;
         for (id, unit) in &summary.units {
             let m = Metric::parse(id).map_err(|e| Error::field(&path, format!("units.{id}"), e.to_string()))?;
@@ -93,7 +58,7 @@ impl StoredRun {
 
     /// The mean of `metric` (`None` when the run has no value for it).
     pub fn mean(&self, metric: Metric) -> Option<f64> {
-        self.summary.metrics.get(&metric.id()).and_then(|r| r.mean).filter(|v| v.is_finite())
+        self.summary.metrics.get(&metric.id()).map(|r| r.mean).filter(|v| v.is_finite())
     }
 
     /// The metrics of the run, in report order.
