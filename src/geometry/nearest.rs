@@ -85,13 +85,13 @@ struct Grid {
     items: Vec<u32>,
 }
 
-/// The points of a block of cells, gathered contiguously.
+/// The coordinates of the points of a block of cells, gathered
+/// contiguously (the search needs only the coordinates of the answer).
 #[derive(Default)]
 struct Candidates {
     xs: Vec<f32>,
     ys: Vec<f32>,
     zs: Vec<f32>,
-    items: Vec<u32>,
 }
 
 /// The state of one query's search beyond its block: the least squared
@@ -191,7 +191,6 @@ impl Grid {
         out.xs.clear();
         out.ys.clear();
         out.zs.clear();
-        out.items.clear();
         for z in lo_c[2]..=hi_c[2] {
             for y in lo_c[1]..=hi_c[1] {
                 let row = self.cell_index([0, y, z]);
@@ -199,7 +198,6 @@ impl Grid {
                 out.xs.extend_from_slice(&self.xs[a..b]);
                 out.ys.extend_from_slice(&self.ys[a..b]);
                 out.zs.extend_from_slice(&self.zs[a..b]);
-                out.items.extend_from_slice(&self.items[a..b]);
             }
         }
         // Padding at +∞ (never nearer than anything) makes the length a
@@ -208,7 +206,6 @@ impl Grid {
             out.xs.push(f32::INFINITY);
             out.ys.push(f32::INFINITY);
             out.zs.push(f32::INFINITY);
-            out.items.push(u32::MAX);
         }
     }
 
