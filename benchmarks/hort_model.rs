@@ -73,8 +73,7 @@ fn measure() {
     let t = Instant::now();
     let ck = Checkpoint::load(&p).expect("loading the weights");
     let t_read = t.elapsed().as_secs_f64();
-    let model = ck.build(&cfg).expect("strict build");
-    drop(ck);
+    let model = ck.into_model(&cfg).expect("strict build");
     let t_load = t.elapsed().as_secs_f64();
     println!("checkpoint load: {t_load:.2} s (read {t_read:.2} s + key check and build {:.2} s), peak RSS so far {:.0} MB", t_load - t_read, peak_rss_mb());
     let reps: usize = std::env::var("HORTBENCH_BENCH_REPS").ok().and_then(|s| s.parse().ok()).unwrap_or(3);
@@ -106,28 +105,30 @@ fn measure() {
 }
 
 /// `ops`: the pieces of one full-size sparse-decoder block on random data
-/// (2049 tokens, width 512, 8 heads of 64), best of 5 each, to show where the
+/// (2049 tokens, width 512, 8 heads of 64; cross-attention to 258 tokens),
+/// best of 5 each, candle's way next to hortbench's, to show where the
 /// block's time goes.
 fn ops() {
-    use candle_core::{D, Device, Tensor};
+    use candle_core::{D, DType, Device, Module, Tensor};
+    use hortbench::model::hort::{kernels, layers};
     let dev = Device::Cpu;
     // Deterministic pseudo-random values (the timings do not depend on them).
-    let fill = |shape: (usize, usize, usize), scale: f32| {
-        let n = shape.0 * shape.1 * shape.2;
+    let fill = |shape: &[usize], scale: f32| {
+        let n: usize = shape.iter().product();
         let v: Vec<f32> = (0..n).map(|i| ((i.wrapping_mul(2_654_435_761) % 10_007) as f32 / 10_007.0 - 0.5) * scale).collect();
         Tensor::from_vec(v, shape, &dev).unwrap()
     };
-    let x = fill((1, 2049, 512), 2.0);
-    let w = fill((1, 512, 512), 0.08).squeeze(0).unwrap();
-    let w_ff = fill((1, 4096, 512), 0.08).squeeze(0).unwrap();
-    let w_out = fill((1, 512, 2048), 0.04).squeeze(0).unwrap();
-    let lin = candle_nn::Linear::new(w.clone(), None);
-    let ff = candle_nn::Linear::new(w_ff, None);
-    let ffo = candle_nn::Linear::new(w_out, None);
-    let heads = |t: &Tensor| t.reshape((1, 2049, 8, 64)).unwrap().transpose(1, 2).unwrap().contiguous().unwrap();
-    let q = heads(&x);
-    let att = q.matmul(&q.t().unwrap()).unwrap();
+    let x = fill(&[1, 2049, 512], 2.0);
+    let ctx = fill(&[1, 258, 512], 2.0);
+    let weights: std::collections::HashMap<String, Tensor> =
+        [("w.weight", fill(&[512, 512], 0.08)), ("ff.weight", fill(&[4096, 512], 0.08)), ("ffo.weight", fill(&[512, 2048], 0.04))].into_iter().map(|(k, v)| (k.to_string(), v)).collect();
+    let vb = candle_nn::VarBuilder::from_tensors(weights.clone(), DType::F32, &dev);
+    let candle_lin = |k: &str| candle_nn::Linear::new(weights[&format!("{k}.weight")].clone(), None);
+    let own_lin = |k: &str, i: usize, o: usize| layers::linear_no_bias(i, o, vb.pp(k)).unwrap();
+    let (lin, ff, ffo) = (candle_lin("w"), candle_lin("ff"), candle_lin("ffo"));
+    let (lin2, ff2, ffo2) = (own_lin("w", 512, 512), own_lin("ff", 512, 4096), own_lin("ffo", 2048, 512));
     let h = ff.forward(&x).unwrap();
+    let g = h.narrow(D::Minus1, 0, 2048).unwrap().contiguous().unwrap();
     let time = |name: &str, f: &dyn Fn() -> Tensor| {
         let mut best = f64::INFINITY;
         for _ in 0..5 {
@@ -135,19 +136,22 @@ fn ops() {
             let _ = f();
             best = best.min(t.elapsed().as_secs_f64());
         }
-        println!("{name:<44} {:>8.1} ms", best * 1e3);
+        println!("{name:<52} {:>8.1} ms", best * 1e3);
     };
-    use candle_core::Module;
-    time("linear 512→512 (2049 tokens)", &|| lin.forward(&x).unwrap());
-    time("split heads (reshape, transpose, copy)", &|| heads(&x));
-    time("scores q·kᵀ (8 × 2049×64·64×2049)", &|| q.matmul(&q.t().unwrap()).unwrap());
-    time("softmax, candle_nn::ops (8 × 2049 × 2049)", &|| candle_nn::ops::softmax_last_dim(&att).unwrap());
-    time("softmax, hortbench kernel", &|| hortbench::model::hort::kernels::softmax_last_dim(&att).unwrap());
-    time("att·v (8 × 2049×2049·2049×64)", &|| att.matmul(&q).unwrap());
-    time("GEGLU proj 512→4096", &|| ff.forward(&x).unwrap());
+    time("linear 512→512 (2049 tokens), candle", &|| lin.forward(&x).unwrap());
+    time("linear 512→512, hortbench", &|| lin2.forward(&x).unwrap());
+    time("self-attention (8 heads, 2049 × 2049), candle matmuls", &|| layers::unfused_attention(&x, &x, &x, 8).unwrap());
+    if hortbench::model::hort::gemm::available() {
+        time("self-attention, hortbench fused", &|| kernels::attention(&x, &x, &x, 8).unwrap());
+        time("cross-attention (2049 × 258), hortbench fused", &|| kernels::attention(&x, &ctx, &ctx, 8).unwrap());
+    }
+    time("cross-attention, candle matmuls", &|| layers::unfused_attention(&x, &ctx, &ctx, 8).unwrap());
+    time("GEGLU proj 512→4096, candle", &|| ff.forward(&x).unwrap());
+    time("GEGLU proj 512→4096, hortbench", &|| ff2.forward(&x).unwrap());
     time("GEGLU gate, candle ops (narrow, gelu_erf, mul)", &|| (h.narrow(D::Minus1, 0, 2048).unwrap() * h.narrow(D::Minus1, 2048, 2048).unwrap().gelu_erf().unwrap()).unwrap());
-    time("GEGLU gate, hortbench kernel", &|| hortbench::model::hort::kernels::geglu(&h).unwrap());
-    time("FF out 2048→512", &|| ffo.forward(&h.narrow(D::Minus1, 0, 2048).unwrap().contiguous().unwrap()).unwrap());
+    time("GEGLU gate, hortbench kernel", &|| kernels::geglu(&h).unwrap());
+    time("FF out 2048→512, candle", &|| ffo.forward(&g).unwrap());
+    time("FF out 2048→512, hortbench", &|| ffo2.forward(&g).unwrap());
 }
 
 fn main() {

@@ -32,9 +32,10 @@ impl Preset {
 pub fn load_model(weights: &Path, preset: Preset, quiet: bool) -> Result<crate::model::hort::Hort> {
     let t = Instant::now();
     let ck = Checkpoint::load(weights)?;
-    let model = ck.build(&preset.config())?;
+    let n = ck.tensors.len();
+    let model = ck.into_model(&preset.config())?;
     if !quiet {
-        eprintln!("loaded {} ({} tensors) in {:.2} s", weights.display(), ck.tensors.len(), t.elapsed().as_secs_f64());
+        eprintln!("loaded {} ({n} tensors) in {:.2} s", weights.display(), t.elapsed().as_secs_f64());
     }
     Ok(model)
 }
@@ -145,7 +146,7 @@ pub struct ConvertArgs {
 pub fn convert(a: ConvertArgs) -> Result<i32> {
     let t = Instant::now();
     let ck = Checkpoint::load(&a.input)?;
-    ck.build(&a.preset.config())?;
+    ck.check(&a.preset.config())?;
     ck.save_safetensors(&a.out)?;
     eprintln!("wrote {} tensors ({} parameters) to {} in {:.2} s", ck.tensors.len(), ck.parameter_count(), a.out.display(), t.elapsed().as_secs_f64());
     Ok(0)
@@ -181,7 +182,7 @@ pub fn model(a: ModelArgs) -> Result<i32> {
             let cfg = preset.config();
             let keys = Checkpoint::expected_keys(&cfg)?;
             if let Some(w) = &weights {
-                Checkpoint::load(w)?.build(&cfg)?;
+                Checkpoint::load(w)?.check(&cfg)?;
             }
             let f = cfg.flops();
             let g = |x: f64| x / 1e9;

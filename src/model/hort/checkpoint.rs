@@ -150,6 +150,38 @@ impl Checkpoint {
         }
     }
 
+    /// The strict key check of [`Checkpoint::build`] without building: the
+    /// model's keys and shapes against the file's.
+    pub fn check(&self, cfg: &HortConfig) -> Result<(), ModelError> {
+        let expected = Checkpoint::expected_keys(cfg)?;
+        let (mut missing, mut mismatched) = (Vec::new(), Vec::new());
+        for (name, shape) in &expected {
+            match self.tensors.get(name) {
+                None => missing.push(name.clone()),
+                Some(t) if t.dims() != shape.as_slice() => mismatched.push((name.clone(), shape.clone(), t.dims().to_vec())),
+                Some(_) => {}
+            }
+        }
+        let known: BTreeSet<&str> = expected.iter().map(|(k, _)| k.as_str()).collect();
+        let mut unexpected: Vec<String> = self.tensors.keys().filter(|k| !known.contains(k.as_str())).cloned().collect();
+        unexpected.sort();
+        if missing.is_empty() && mismatched.is_empty() && unexpected.is_empty() {
+            Ok(())
+        } else {
+            Err(ModelError::Keys { path: self.path.clone(), preset: cfg.name.clone(), missing, unexpected, mismatched })
+        }
+    }
+
+    /// [`Checkpoint::build`] that hands each tensor over to the model as it
+    /// is built, so that a weight the model repacks (the `Linear` layers,
+    /// see `layers.rs`) is freed at once: the peak memory stays near one
+    /// copy of the weights instead of two.
+    pub fn into_model(self, cfg: &HortConfig) -> Result<Hort, ModelError> {
+        self.check(cfg)?;
+        let vb = VarBuilder::from_backend(Box::new(Taking(Mutex::new(self.tensors))), DType::F32, Device::Cpu);
+        Ok(Hort::new(cfg, vb)?)
+    }
+
     /// Writes the tensors as safetensors (sorted keys, no prefix).
     pub fn save_safetensors(&self, out: &Path) -> Result<(), ModelError> {
         let sorted: BTreeMap<&String, &Tensor> = self.tensors.iter().collect();
@@ -307,6 +339,31 @@ impl SimpleBackend for Checked<'_> {
 
     fn contains_tensor(&self, name: &str) -> bool {
         self.0.tensors.contains_key(name)
+    }
+}
+
+/// A `VarBuilder` backend that moves each tensor out of the map when the
+/// model asks for it (keys and shapes were checked before).
+struct Taking(Mutex<HashMap<String, Tensor>>);
+
+impl SimpleBackend for Taking {
+    fn get(&self, s: Shape, name: &str, _h: Init, dtype: DType, dev: &Device) -> candle_core::Result<Tensor> {
+        let t = self.get_unchecked(name, dtype, dev)?;
+        if t.dims() != s.dims() {
+            candle_core::bail!("`{name}`: the model needs {:?}, the file has {:?}", s.dims(), t.dims());
+        }
+        Ok(t)
+    }
+
+    fn get_unchecked(&self, name: &str, dtype: DType, dev: &Device) -> candle_core::Result<Tensor> {
+        match self.0.lock().expect("no poisoning").remove(name) {
+            Some(t) => t.to_dtype(dtype)?.to_device(dev),
+            None => candle_core::bail!("no tensor `{name}` (or it was asked for twice)"),
+        }
+    }
+
+    fn contains_tensor(&self, name: &str) -> bool {
+        self.0.lock().expect("no poisoning").contains_key(name)
     }
 }
 

@@ -7,9 +7,10 @@
 //! at load time, since HORT always runs at 224×224).
 
 use super::config::HortConfig;
+use super::layers::{Linear, linear};
 use super::trace::Trace;
 use candle_core::{DType, Module, Result, Tensor};
-use candle_nn::{LayerNorm, Linear, VarBuilder, layer_norm, linear};
+use candle_nn::{LayerNorm, VarBuilder, layer_norm};
 
 /// One pre-norm transformer block (`encoder.layer.{i}`).
 #[derive(Clone, Debug)]
@@ -50,7 +51,7 @@ impl Block {
         let h = self.norm1.forward(x)?;
         let a = super::layers::attention(&self.query.forward(&h)?, &self.key.forward(&h)?, &self.value.forward(&h)?, self.heads)?;
         let x = (x + self.dense.forward(&a)?.broadcast_mul(&self.lambda1)?)?;
-        let h = self.fc2.forward(&self.fc1.forward(&self.norm2.forward(&x)?)?.gelu_erf()?)?;
+        let h = self.fc2.forward(&super::kernels::gelu_erf(&self.fc1.forward(&self.norm2.forward(&x)?)?)?)?;
         x + h.broadcast_mul(&self.lambda2)?
     }
 }

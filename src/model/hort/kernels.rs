@@ -1,7 +1,16 @@
-//! Two hot element-wise operations of the sparse decoder as fused,
-//! multi-threaded CPU kernels (candle custom ops): the softmax over the
-//! last dimension (8 × 2049 × 2049 scores per block) and the GEGLU gate
+//! The hot operations of the model as fused, multi-threaded CPU kernels
+//! (candle custom ops): multi-head attention in row blocks on AVX-512
+//! CPUs ([`attention`]), the softmax over the last dimension (8 × 2049 ×
+//! 2049 scores per sparse-decoder block) and the GEGLU gate
 //! `a · GELU_erf(g)` over the halves of the feed-forward projection.
+//!
+//! [`attention`] computes, per head and block of 56 queries, the scores
+//! q·kᵀ into a buffer that stays in the core's cache, their softmax in
+//! place, and the product with the values, written straight into the
+//! `(B, T, H·Dh)` output (all products by [`super::gemm`]). Divergence from
+//! the reference: the same arithmetic in another order (block sums), and
+//! the 1/√Dh scale applied to q rather than to the scores; the scores of a
+//! whole head are never stored (16.8 MB per head for 2049 tokens).
 //!
 //! Divergence from the reference: the softmax's exponential is a polynomial
 //! (Cephes' expf scheme: 2ⁿ·p(r), |relative error| < 2e-7), written so the
@@ -9,7 +18,8 @@
 //! was the largest single cost of the decoder (153 ms of ~490 ms per block,
 //! `cargo bench --bench hort_model -- ops`). GELU keeps candle's own erf.
 
-use candle_core::{CpuStorage, CustomOp1, Layout, Result, Shape, Tensor};
+use super::gemm::{self, Bias, PackedB, SendPtr};
+use candle_core::{CpuStorage, CustomOp1, CustomOp3, Layout, Result, Shape, Tensor};
 use rayon::prelude::*;
 
 /// exp(x) for x ≤ 0 (softmax arguments after the max shift); 0 below −87.
@@ -29,7 +39,44 @@ fn exp_neg(x: f32) -> f32 {
     e * f32::from_bits(((n as i32 + 127) as u32) << 23)
 }
 
-fn contiguous_f32<'a>(s: &'a CpuStorage, l: &Layout, op: &str) -> Result<&'a [f32]> {
+/// Softmax of one row, in place.
+fn softmax_in_place(o: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    if gemm::available() {
+        // SAFETY: AVX-512F is present.
+        let inv = 1.0 / unsafe { simd::exp_shifted(o) };
+        o.iter_mut().for_each(|v| *v *= inv);
+        return;
+    }
+    // Eight independent lanes for the max and the sum, so that the
+    // reductions vectorise; the exponentials are a separate loop.
+    let mut m8 = [f32::NEG_INFINITY; 8];
+    let chunks = o.chunks_exact(8);
+    let tail = chunks.remainder();
+    for c in chunks {
+        for k in 0..8 {
+            m8[k] = if c[k] > m8[k] { c[k] } else { m8[k] };
+        }
+    }
+    let m = tail.iter().chain(m8.iter()).copied().fold(f32::NEG_INFINITY, f32::max);
+    for oi in o.iter_mut() {
+        *oi = exp_neg(*oi - m);
+    }
+    let mut s8 = [0f32; 8];
+    let chunks = o.chunks_exact(8);
+    let tail: f32 = chunks.remainder().iter().sum();
+    for c in chunks {
+        for k in 0..8 {
+            s8[k] += c[k];
+        }
+    }
+    let inv = 1.0 / (s8.iter().sum::<f32>() + tail);
+    for oi in o.iter_mut() {
+        *oi *= inv;
+    }
+}
+
+pub(super) fn contiguous_f32<'a>(s: &'a CpuStorage, l: &Layout, op: &str) -> Result<&'a [f32]> {
     let (a, b) = l.contiguous_offsets().ok_or_else(|| candle_core::Error::Msg(format!("{op}: input must be contiguous")))?;
     match s {
         CpuStorage::F32(v) => Ok(&v[a..b]),
@@ -49,32 +96,8 @@ impl CustomOp1 for Softmax {
         let d = *l.dims().last().unwrap_or(&1);
         let mut out = vec![0f32; x.len()];
         out.par_chunks_mut(d).zip(x.par_chunks(d)).for_each(|(o, r)| {
-            // Eight independent lanes for the max and the sum, so that the
-            // reductions vectorise; the exponentials are a separate loop.
-            let mut m8 = [f32::NEG_INFINITY; 8];
-            let chunks = r.chunks_exact(8);
-            let tail = chunks.remainder();
-            for c in chunks {
-                for k in 0..8 {
-                    m8[k] = if c[k] > m8[k] { c[k] } else { m8[k] };
-                }
-            }
-            let m = tail.iter().chain(m8.iter()).copied().fold(f32::NEG_INFINITY, f32::max);
-            for (oi, &ri) in o.iter_mut().zip(r) {
-                *oi = exp_neg(ri - m);
-            }
-            let mut s8 = [0f32; 8];
-            let chunks = o.chunks_exact(8);
-            let tail: f32 = chunks.remainder().iter().sum();
-            for c in chunks {
-                for k in 0..8 {
-                    s8[k] += c[k];
-                }
-            }
-            let inv = 1.0 / (s8.iter().sum::<f32>() + tail);
-            for oi in o.iter_mut() {
-                *oi *= inv;
-            }
+            o.copy_from_slice(r);
+            softmax_in_place(o);
         });
         Ok((CpuStorage::F32(out), l.shape().clone()))
     }
@@ -95,6 +118,12 @@ impl CustomOp1 for Geglu {
         let mut out = vec![0f32; x.len() / 2];
         out.par_chunks_mut(h).zip(x.par_chunks(d)).for_each(|(o, r)| {
             let (a, g) = r.split_at(h);
+            #[cfg(target_arch = "x86_64")]
+            if gemm::available() {
+                // SAFETY: AVX-512F is present.
+                unsafe { simd::gelu_erf(o, g, Some(a)) };
+                return;
+            }
             for ((oi, &ai), &gi) in o.iter_mut().zip(a).zip(g) {
                 // candle's GELU_erf formula for f32, unchanged.
                 *oi = ai * ((candle_core::cpu::erf::erf_f32(gi * std::f32::consts::FRAC_1_SQRT_2) + 1.0) * 0.5 * gi);
@@ -108,6 +137,112 @@ impl CustomOp1 for Geglu {
     }
 }
 
+/// Queries per block of the fused attention: 4 register tiles of rows;
+/// 56 × 2049 scores (459 KB) stay in the core's L2 cache.
+const ATTENTION_ROWS: usize = 56;
+
+struct Attention {
+    heads: usize,
+}
+
+impl CustomOp3 for Attention {
+    fn name(&self) -> &'static str {
+        "hort-attention"
+    }
+
+    fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout, s3: &CpuStorage, l3: &Layout) -> Result<(CpuStorage, Shape)> {
+        let (q, k, v) = (contiguous_f32(s1, l1, self.name())?, contiguous_f32(s2, l2, self.name())?, contiguous_f32(s3, l3, self.name())?);
+        let (b, t, hd) = l1.shape().dims3()?;
+        let s = l2.shape().dims3()?.1;
+        if l2.shape().dims3()? != (b, s, hd) || l3.shape().dims3()? != (b, s, hd) || hd % self.heads != 0 {
+            candle_core::bail!("{}: shapes {:?}, {:?}, {:?} with {} heads", self.name(), l1.shape(), l2.shape(), l3.shape(), self.heads);
+        }
+        let (h, dh) = (self.heads, hd / self.heads);
+        let scale = (1.0 / (dh as f64).sqrt()) as f32;
+        let qs: Vec<f32> = q.iter().map(|x| x * scale).collect();
+        // Keys (as kᵀ) and values of every (sample, head), packed once.
+        let packed: Vec<(PackedB, PackedB)> = (0..b * h)
+            .into_par_iter()
+            .map(|bh| {
+                let at = (bh / h) * s * hd + (bh % h) * dh;
+                let kt = PackedB::new_transposed(&k[at..], hd, s, dh);
+                let vp = PackedB::new_rows(&v[at..], hd, s, dh);
+                kt.zip(vp).ok_or_else(|| candle_core::Error::Msg("hort-attention needs AVX-512F".into()))
+            })
+            .collect::<Result<_>>()?;
+        let mut out = vec![0f32; b * t * hd];
+        let optr = SendPtr(out.as_mut_ptr());
+        let blocks = t.div_ceil(ATTENTION_ROWS);
+        (0..b * h * blocks).into_par_iter().for_each_init(Vec::new, |scores, task| {
+            let (bh, blk) = (task / blocks, task % blocks);
+            let (bi, hi) = (bh / h, bh % h);
+            let r0 = blk * ATTENTION_ROWS;
+            let rows = ATTENTION_ROWS.min(t - r0);
+            let (kt, vp) = &packed[bh];
+            scores.resize(rows * s, 0.0);
+            let at = (bi * t + r0) * hd + hi * dh;
+            gemm::matmul(rows, &qs[at..], hd, kt, Bias::None, scores, s, false);
+            // The softmax's exponentials; its division by the row sum is
+            // applied to the 64 outputs of the row instead of to its S
+            // probabilities (the same value up to rounding).
+            let mut inv = [0f32; ATTENTION_ROWS];
+            for (row, iv) in scores.chunks_mut(s).zip(inv.iter_mut()) {
+                // SAFETY: AVX-512F is present (a PackedB exists only then).
+                #[cfg(target_arch = "x86_64")]
+                {
+                    *iv = 1.0 / unsafe { simd::exp_shifted(row) };
+                }
+            }
+            // SAFETY: this task alone touches rows r0..r0+rows, columns
+            // hi·dh..(hi+1)·dh of `out` (row stride hd), all inside it.
+            unsafe {
+                let o = optr.get().add(at);
+                gemm::matmul_to(rows, scores, s, vp, Bias::None, o, hd, false);
+                for (i, &iv) in inv.iter().enumerate().take(rows) {
+                    for j in 0..dh {
+                        *o.add(i * hd + j) *= iv;
+                    }
+                }
+            }
+        });
+        Ok((CpuStorage::F32(out), Shape::from((b, t, hd))))
+    }
+}
+
+/// Multi-head scaled dot-product attention on `(B, T, H·Dh)` queries and
+/// `(B, S, H·Dh)` keys and values, fused per block of queries (AVX-512F
+/// only: check [`gemm::available`]).
+pub fn attention(q: &Tensor, k: &Tensor, v: &Tensor, heads: usize) -> Result<Tensor> {
+    q.contiguous()?.apply_op3_no_bwd(&k.contiguous()?, &v.contiguous()?, &Attention { heads })
+}
+
+struct GeluErf;
+
+impl CustomOp1 for GeluErf {
+    fn name(&self) -> &'static str {
+        "hort-gelu-erf"
+    }
+
+    fn cpu_fwd(&self, s: &CpuStorage, l: &Layout) -> Result<(CpuStorage, Shape)> {
+        let x = contiguous_f32(s, l, self.name())?;
+        let mut out = vec![0f32; x.len()];
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: called only where AVX-512F is present (see `gelu_erf`).
+        out.par_chunks_mut(4096).zip(x.par_chunks(4096)).for_each(|(o, g)| unsafe { simd::gelu_erf(o, g, None) });
+        Ok((CpuStorage::F32(out), l.shape().clone()))
+    }
+}
+
+/// The exact (erf) GELU, `x · (1 + erf(x/√2)) / 2`: on AVX-512 CPUs the
+/// vector kernel (erf by Abramowitz & Stegun 7.1.26, |error| ≤ 1.5e-7, a
+/// divergence from PyTorch's erff of that size), elsewhere candle's.
+pub fn gelu_erf(x: &Tensor) -> Result<Tensor> {
+    if gemm::available() && x.dtype() == candle_core::DType::F32 {
+        return x.contiguous()?.apply_op1_no_bwd(&GeluErf);
+    }
+    x.gelu_erf()
+}
+
 /// Softmax over the last dimension (f32, CPU).
 pub fn softmax_last_dim(x: &Tensor) -> Result<Tensor> {
     x.contiguous()?.apply_op1_no_bwd(&Softmax)
@@ -117,6 +252,97 @@ pub fn softmax_last_dim(x: &Tensor) -> Result<Tensor> {
 /// the last dimension (f32, CPU).
 pub fn geglu(x: &Tensor) -> Result<Tensor> {
     x.contiguous()?.apply_op1_no_bwd(&Geglu)
+}
+
+#[cfg(target_arch = "x86_64")]
+mod simd {
+    //! AVX-512F versions of the element-wise maths (16 lanes; masked tails).
+    use std::arch::x86_64::*;
+
+    /// [`super::exp_neg`] on 16 lanes, the same operations in the same order.
+    #[target_feature(enable = "avx512f")]
+    #[inline]
+    fn exp_neg16(x: __m512) -> __m512 {
+        let c = _mm512_set1_ps;
+        let x = _mm512_max_ps(x, c(-87.0));
+        let n = _mm512_sub_ps(_mm512_add_ps(_mm512_mul_ps(x, c(std::f32::consts::LOG2_E)), c(12_582_912.0)), c(12_582_912.0));
+        let r = _mm512_sub_ps(_mm512_sub_ps(x, _mm512_mul_ps(n, c(0.693_359_4))), _mm512_mul_ps(n, c(-2.121_944_4e-4)));
+        let mut p = c(1.987_569_1e-4);
+        for k in [1.398_199_9e-3, 8.333_452e-3, 4.166_579_6e-2, 1.666_666_5e-1, 0.5] {
+            p = _mm512_add_ps(_mm512_mul_ps(p, r), c(k));
+        }
+        let e = _mm512_add_ps(_mm512_add_ps(_mm512_mul_ps(_mm512_mul_ps(p, r), r), r), c(1.0));
+        let two_n = _mm512_castsi512_ps(_mm512_slli_epi32::<23>(_mm512_add_epi32(_mm512_cvtps_epi32(n), _mm512_set1_epi32(127))));
+        _mm512_mul_ps(e, two_n)
+    }
+
+    /// Replaces each value v of `row` by exp(v − max(row)); returns their sum.
+    #[target_feature(enable = "avx512f")]
+    pub(super) fn exp_shifted(row: &mut [f32]) -> f32 {
+        let n = row.len();
+        let p = row.as_mut_ptr();
+        let tail: __mmask16 = ((1u32 << (n % 16)) - 1) as u16;
+        let full = n - n % 16;
+        // SAFETY (loads and stores): full vectors at i + 16 ≤ n, then the
+        // masked tail of n mod 16 values.
+        unsafe {
+            let mut m = _mm512_set1_ps(f32::NEG_INFINITY);
+            for i in (0..full).step_by(16) {
+                m = _mm512_max_ps(m, _mm512_loadu_ps(p.add(i)));
+            }
+            m = _mm512_mask_max_ps(m, tail, m, _mm512_maskz_loadu_ps(tail, p.add(full)));
+            let m = _mm512_set1_ps(_mm512_reduce_max_ps(m));
+            let mut sum = _mm512_setzero_ps();
+            for i in (0..full).step_by(16) {
+                let e = exp_neg16(_mm512_sub_ps(_mm512_loadu_ps(p.add(i)), m));
+                _mm512_storeu_ps(p.add(i), e);
+                sum = _mm512_add_ps(sum, e);
+            }
+            let e = exp_neg16(_mm512_sub_ps(_mm512_maskz_loadu_ps(tail, p.add(full)), m));
+            _mm512_mask_storeu_ps(p.add(full), tail, e);
+            sum = _mm512_mask_add_ps(sum, tail, sum, e);
+            _mm512_reduce_add_ps(sum)
+        }
+    }
+
+    /// erf on 16 lanes (Abramowitz & Stegun 7.1.26, |error| ≤ 1.5e-7).
+    #[target_feature(enable = "avx512f")]
+    #[inline]
+    fn erf16(x: __m512) -> __m512 {
+        let c = _mm512_set1_ps;
+        let sign = _mm512_and_si512(_mm512_castps_si512(x), _mm512_set1_epi32(i32::MIN));
+        let ax = _mm512_abs_ps(x);
+        let t = _mm512_div_ps(c(1.0), _mm512_add_ps(c(1.0), _mm512_mul_ps(c(0.327_591_1), ax)));
+        let mut p = c(1.061_405_429);
+        for k in [-1.453_152_027, 1.421_413_741, -0.284_496_736, 0.254_829_592] {
+            p = _mm512_add_ps(_mm512_mul_ps(p, t), c(k));
+        }
+        p = _mm512_mul_ps(p, t);
+        let y = _mm512_sub_ps(c(1.0), _mm512_mul_ps(p, exp_neg16(_mm512_sub_ps(_mm512_setzero_ps(), _mm512_mul_ps(ax, ax)))));
+        _mm512_castsi512_ps(_mm512_or_si512(_mm512_castps_si512(y), sign))
+    }
+
+    /// `out = a · GELU_erf(g)` (`a` = 1 when `None`), element-wise.
+    #[target_feature(enable = "avx512f")]
+    pub(super) fn gelu_erf(out: &mut [f32], g: &[f32], a: Option<&[f32]>) {
+        let n = out.len().min(g.len()).min(a.map_or(usize::MAX, |a| a.len()));
+        let c = _mm512_set1_ps;
+        let mut i = 0;
+        // SAFETY (loads and stores): at i + 16 ≤ n, then masked to n − i.
+        unsafe {
+            while i < n {
+                let k: __mmask16 = if n - i >= 16 { 0xffff } else { ((1u32 << (n - i)) - 1) as u16 };
+                let gv = _mm512_maskz_loadu_ps(k, g.as_ptr().add(i));
+                let e = erf16(_mm512_mul_ps(gv, c(std::f32::consts::FRAC_1_SQRT_2)));
+                let mut y = _mm512_mul_ps(_mm512_mul_ps(_mm512_add_ps(e, c(1.0)), c(0.5)), gv);
+                if let Some(a) = a {
+                    y = _mm512_mul_ps(_mm512_maskz_loadu_ps(k, a.as_ptr().add(i)), y);
+                }
+                _mm512_mask_storeu_ps(out.as_mut_ptr().add(i), k, y);
+                i += 16;
+            }
+        }
+    }
 }
 
 #[cfg(test)]
@@ -139,6 +365,57 @@ mod tests {
     }
 
     #[test]
+    fn vector_maths_match_the_scalar_maths() {
+        if !gemm::available() {
+            eprintln!("skipped: this CPU has no AVX-512F");
+            return;
+        }
+        #[cfg(target_arch = "x86_64")]
+        {
+            // exp: the same operations lane by lane, so the same bits.
+            let row: Vec<f32> = (0..37).map(|i| (i as f32 * 0.731).sin() * 30.0).collect();
+            let m = row.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+            let mut v = row.clone();
+            // SAFETY: AVX-512F is present.
+            let sum = unsafe { simd::exp_shifted(&mut v) };
+            for (g, &x) in v.iter().zip(&row) {
+                assert_eq!(g.to_bits(), exp_neg(x - m).to_bits());
+            }
+            let want: f32 = v.iter().sum();
+            assert!((sum - want).abs() <= 1e-6 * want, "{sum} vs {want}");
+            // GELU: within the erf approximation's 1.5e-7 (plus f32 rounding).
+            let g: Vec<f32> = (0..4001).map(|i| (i as f32 - 2000.0) / 250.0).collect();
+            let mut out = vec![0f32; g.len()];
+            // SAFETY: AVX-512F is present.
+            unsafe { simd::gelu_erf(&mut out, &g, None) };
+            for (&o, &x) in out.iter().zip(&g) {
+                let want = 0.5 * x as f64 * (1.0 + candle_core::cpu::erf::erf_f64(x as f64 / std::f64::consts::SQRT_2));
+                assert!((o as f64 - want).abs() <= 2.5e-7 * (1.0 + x.abs() as f64), "gelu({x}) = {o}, want {want}");
+            }
+        }
+    }
+
+    #[test]
+    fn fused_attention_matches_candle_matmuls() {
+        if !gemm::available() {
+            eprintln!("skipped: this CPU has no AVX-512F (attention runs unfused)");
+            return;
+        }
+        let dev = Device::Cpu;
+        let vals = |n: usize, seed: usize| -> Vec<f32> { (0..n).map(|i| (((i * 7919 + seed * 104_729) % 2003) as f32 / 2003.0 - 0.5) * 4.0).collect() };
+        // Two samples, 3 heads of 8; T crosses a 56-row block, S a 32-column panel.
+        let (b, t, s, h, dh) = (2, 61, 37, 3, 8);
+        let q = Tensor::from_vec(vals(b * t * h * dh, 1), (b, t, h * dh), &dev).unwrap();
+        let k = Tensor::from_vec(vals(b * s * h * dh, 2), (b, s, h * dh), &dev).unwrap();
+        let v = Tensor::from_vec(vals(b * s * h * dh, 3), (b, s, h * dh), &dev).unwrap();
+        let got = attention(&q, &k, &v, h).unwrap();
+        let want = super::super::layers::unfused_attention(&q, &k, &v, h).unwrap();
+        assert_eq!(got.dims(), want.dims());
+        let e = (got - want).unwrap().abs().unwrap().flatten_all().unwrap().max(0).unwrap().to_scalar::<f32>().unwrap();
+        assert!(e < 1e-5, "{e}");
+    }
+
+    #[test]
     fn kernels_match_candle() {
         let dev = Device::Cpu;
         // Deterministic inputs spread over about ±3.
@@ -151,6 +428,11 @@ mod tests {
         let g = geglu(&x).unwrap();
         let want = (x.narrow(2, 0, 32).unwrap() * x.narrow(2, 32, 32).unwrap().gelu_erf().unwrap()).unwrap();
         let e = (g - want).unwrap().abs().unwrap().flatten_all().unwrap().max(0).unwrap().to_scalar::<f32>().unwrap();
-        assert_eq!(e, 0.0);
+        if gemm::available() {
+            // The vector erf (|error| ≤ 1.5e-7) against candle's, times |a| ≤ 3.
+            assert!(e < 2e-6, "{e}");
+        } else {
+            assert_eq!(e, 0.0);
+        }
     }
 }

@@ -1,9 +1,115 @@
-//! Small building blocks shared by the HORT blocks: 1×1 convolutions as
-//! matrix products, eval-mode BatchNorm, SnowflakeNet's `MLP_CONV` and
-//! `MLP_Res`. Each loads its weights by the checkpoint's key names.
+//! Small building blocks shared by the HORT blocks: `Linear` on the
+//! model's own matrix product, 1×1 convolutions as matrix products,
+//! eval-mode BatchNorm, SnowflakeNet's `MLP_CONV` and `MLP_Res`, and
+//! multi-head attention. Each loads its weights by the checkpoint's key
+//! names.
 
-use candle_core::{DType, Result, Tensor};
+use super::gemm::{self, Bias, PackedB};
+use super::kernels::contiguous_f32;
+use candle_core::{CpuStorage, CustomOp1, DType, Layout, Module, Result, Shape, Tensor};
 use candle_nn::VarBuilder;
+use std::sync::Arc;
+
+/// `torch.nn.Linear` (`weight (out, in)`, optional `bias (out)`): `y = x·Wᵀ + b`
+/// over the last dimension.
+///
+/// Divergence from the reference: on AVX-512 CPUs the weight is kept only
+/// in [`gemm`]'s packed layout (packed at load time) and the product is
+/// that kernel's (the same sums in 256-deep blocks); elsewhere candle's.
+#[derive(Clone)]
+pub struct Linear {
+    imp: LinearImpl,
+}
+
+#[derive(Clone)]
+enum LinearImpl {
+    Packed { weight: Arc<PackedB>, bias: Option<Arc<Vec<f32>>> },
+    Candle(candle_nn::Linear),
+}
+
+impl std::fmt::Debug for Linear {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match &self.imp {
+            LinearImpl::Packed { weight, bias } => write!(f, "Linear({} → {}, packed, bias: {})", weight.k(), weight.n(), bias.is_some()),
+            LinearImpl::Candle(l) => write!(f, "{l:?}"),
+        }
+    }
+}
+
+impl Linear {
+    fn load(in_d: usize, out_d: usize, with_bias: bool, vb: VarBuilder) -> Result<Self> {
+        let w = vb.get((out_d, in_d), "weight")?;
+        let b = if with_bias { Some(vb.get(out_d, "bias")?) } else { None };
+        // A weight that is not contiguous is a zero-stride placeholder (the
+        // shape-only build that lists a preset's keys): nothing to pack.
+        if gemm::available() && w.dtype() == DType::F32 && w.is_contiguous() {
+            let packed = with_f32(&w, |wv| PackedB::new_transposed(wv, in_d, out_d, in_d).expect("AVX-512F was detected"))?;
+            let bias = b.map(|b| b.to_vec1::<f32>().map(Arc::new)).transpose()?;
+            return Ok(Linear { imp: LinearImpl::Packed { weight: Arc::new(packed), bias } });
+        }
+        Ok(Linear { imp: LinearImpl::Candle(candle_nn::Linear::new(w, b)) })
+    }
+}
+
+/// Runs `f` on the f32 values of `t` in row-major order (its own storage
+/// when contiguous, else a copy).
+fn with_f32<R>(t: &Tensor, f: impl FnOnce(&[f32]) -> R) -> Result<R> {
+    {
+        let (s, l) = t.storage_and_layout();
+        if let (candle_core::Storage::Cpu(CpuStorage::F32(v)), Some((a, b))) = (&*s, l.contiguous_offsets()) {
+            return Ok(f(&v[a..b]));
+        }
+    }
+    let v = t.flatten_all()?.to_vec1::<f32>()?;
+    Ok(f(&v))
+}
+
+/// A `Linear(in, out)` at `vb` (`weight`, `bias`).
+pub fn linear(in_d: usize, out_d: usize, vb: VarBuilder) -> Result<Linear> {
+    Linear::load(in_d, out_d, true, vb)
+}
+
+/// A `Linear(in, out, bias=False)` at `vb` (`weight`).
+pub fn linear_no_bias(in_d: usize, out_d: usize, vb: VarBuilder) -> Result<Linear> {
+    Linear::load(in_d, out_d, false, vb)
+}
+
+struct LinearOp<'a> {
+    weight: &'a PackedB,
+    bias: Option<&'a [f32]>,
+}
+
+impl CustomOp1 for LinearOp<'_> {
+    fn name(&self) -> &'static str {
+        "hort-linear"
+    }
+
+    fn cpu_fwd(&self, s: &CpuStorage, l: &Layout) -> Result<(CpuStorage, Shape)> {
+        let x = contiguous_f32(s, l, self.name())?;
+        let (k, n) = (self.weight.k(), self.weight.n());
+        let mut dims = l.dims().to_vec();
+        if dims.last() != Some(&k) {
+            candle_core::bail!("{}: input {:?} for a {k} → {n} layer", self.name(), l.shape());
+        }
+        let m = x.len() / k.max(1);
+        let bias = self.bias.map_or(Bias::None, Bias::PerColumn);
+        // SAFETY: C is the whole m × n buffer (ldc = n), written in full.
+        let out = gemm::output_buffer(m * n, |c| unsafe { gemm::matmul_to(m, x, k, self.weight, bias, c, n, true) });
+        if let Some(last) = dims.last_mut() {
+            *last = n;
+        }
+        Ok((CpuStorage::F32(out), Shape::from(dims)))
+    }
+}
+
+impl Module for Linear {
+    fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        match &self.imp {
+            LinearImpl::Packed { weight, bias } => x.contiguous()?.apply_op1_no_bwd(&LinearOp { weight, bias: bias.as_ref().map(|b| b.as_slice()) }),
+            LinearImpl::Candle(l) => l.forward(x),
+        }
+    }
+}
 
 /// A 1×1 `Conv1d` (weight `(out, in, 1)`) or `Conv2d` (weight
 /// `(out, in, 1, 1)`) applied to channels-first input `(B, in, …)`.
@@ -138,8 +244,19 @@ impl MlpRes {
 }
 
 /// Multi-head scaled dot-product attention on `(B, T, H·Dh)` queries and
-/// `(B, S, H·Dh)` keys/values; returns `(B, T, H·Dh)`.
+/// `(B, S, H·Dh)` keys/values; returns `(B, T, H·Dh)`. Fused per block of
+/// queries on AVX-512 CPUs ([`super::kernels::attention`]), else candle's
+/// matmuls around the softmax kernel.
 pub fn attention(q: &Tensor, k: &Tensor, v: &Tensor, heads: usize) -> Result<Tensor> {
+    if gemm::available() && q.dtype() == DType::F32 {
+        return super::kernels::attention(q, k, v, heads);
+    }
+    unfused_attention(q, k, v, heads)
+}
+
+/// [`attention`] with candle's matmuls (the reference the fused kernel is
+/// tested against).
+pub fn unfused_attention(q: &Tensor, k: &Tensor, v: &Tensor, heads: usize) -> Result<Tensor> {
     let (b, t, hd) = q.dims3()?;
     let s = k.dim(1)?;
     let dh = hd / heads;

@@ -17,6 +17,7 @@
 pub mod checkpoint;
 pub mod config;
 pub mod dinov2;
+pub mod gemm;
 pub mod kernels;
 pub mod layers;
 pub mod pointnet;

@@ -4,8 +4,9 @@
 //! token of the DINOv2 width.
 
 use super::config::HortConfig;
+use super::layers::{Linear, linear};
 use candle_core::{D, Module, Result, Tensor};
-use candle_nn::{LayerNorm, Linear, VarBuilder, layer_norm, linear};
+use candle_nn::{LayerNorm, VarBuilder, layer_norm};
 
 /// MANO vertices per hand.
 pub const HAND_VERTS: usize = 778;

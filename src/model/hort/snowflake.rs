@@ -70,7 +70,7 @@ impl SkipTransformer {
         let pos_rel = pos.unsqueeze(3)?.broadcast_sub(&group(pos)?)?;
         let pe = self.pos_3.forward(&self.pos_bn.forward(&self.pos_0.forward(&pos_rel)?)?.relu()?)?;
         let a = self.attn_3.forward(&self.attn_bn.forward(&self.attn_0.forward(&(qk_rel + &pe)?)?)?.relu()?)?;
-        let a = candle_nn::ops::softmax_last_dim(&a)?;
+        let a = super::kernels::softmax_last_dim(&a)?;
         // As the official code (and upstream SnowflakeNet): the value is the
         // centre point's own v_i plus the relative position encoding.
         let val = v.unsqueeze(3)?.broadcast_add(&pe)?;

@@ -4,10 +4,10 @@
 //! → GEGLU feed-forward, `proj_out`, and the residual to the query table.
 
 use super::config::HortConfig;
-use super::layers::attention;
+use super::layers::{Linear, attention, linear, linear_no_bias};
 use super::trace::Trace;
 use candle_core::{Module, Result, Tensor};
-use candle_nn::{GroupNorm, LayerNorm, Linear, VarBuilder, group_norm, layer_norm, linear, linear_no_bias};
+use candle_nn::{GroupNorm, LayerNorm, VarBuilder, group_norm, layer_norm};
 
 /// diffusers `Attention` without biases on q/k/v, with `to_out.0`.
 #[derive(Clone, Debug)]

@@ -1,0 +1,465 @@
+//! The model's single-precision matrix product on AVX-512 CPUs: `C = A·B
+//! (+ bias)` with the right-hand side packed once (a layer's weight, or a
+//! head's keys and values), the left-hand side row-major with any row
+//! stride.
+//!
+//! Why not candle's matmul: its pure-Rust `gemm` backend ran the model's
+//! shapes at 96–114 GFLOP/s on this project's 2-core machine (where the
+//! FMA units peak at about 290 GFLOP/s); this kernel ran the same shapes at
+//! 172–256 GFLOP/s side by side (`cargo bench --bench hort_model -- ops`).
+//!
+//! Method (the usual one for such kernels): B is stored in panels of 32
+//! columns, k-major (`[k][32]`, 64-byte aligned); A is copied per block of
+//! 336 rows × 256 depths into panels of 14 rows (`[k][14]`); a 14 × 32 tile
+//! of C lives in 28 vector registers while the depth loop broadcasts one A
+//! value per row and multiplies it with two vectors of B (fused
+//! multiply-add). Threads split the column panels, so every element of C
+//! is summed in the same order at any thread count (deterministic). The
+//! sums run in 256-deep blocks, in order: the result differs from a
+//! sequential sum only by rounding.
+//!
+//! Only built where the CPU has AVX-512F ([`PackedB::new_transposed`] and
+//! [`PackedB::new_rows`] return `None` otherwise, and the layers fall back to
+//! candle's matmul).
+
+#[cfg(target_arch = "x86_64")]
+use std::arch::x86_64::*;
+
+/// Rows of the register tile.
+const MR: usize = 14;
+/// Columns of the register tile (two vectors of 16).
+const NR: usize = 32;
+/// Depth of one block of the sum (B's panel block stays in L1).
+const KC: usize = 256;
+/// Rows of A packed at a time (stays in L2).
+const MC: usize = MR * 24;
+/// A thread's share of column panels above which A is copied into tile order.
+const COPY_A_FROM_PANELS: usize = 4;
+/// Below this many multiply-adds a product runs on one thread.
+const PARALLEL_FROM: usize = 1 << 18;
+
+/// Whether the model uses this kernel: the CPU has AVX-512F and the
+/// environment variable `HORTBENCH_NO_AVX512` is not set (it forces the
+/// portable path, candle's matmul, e.g. to test it on an AVX-512 machine).
+pub fn available() -> bool {
+    static USE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *USE.get_or_init(|| {
+        #[cfg(target_arch = "x86_64")]
+        let cpu = std::arch::is_x86_feature_detected!("avx512f");
+        #[cfg(not(target_arch = "x86_64"))]
+        let cpu = false;
+        cpu && std::env::var_os("HORTBENCH_NO_AVX512").is_none()
+    })
+}
+
+/// One 64-byte line of 16 floats (the alignment of packed B).
+#[derive(Clone, Copy)]
+#[repr(C, align(64))]
+struct Line([f32; 16]);
+
+/// A right-hand side `B` (k × n) packed for [`matmul`].
+pub struct PackedB {
+    k: usize,
+    n: usize,
+    /// Panels of 32 columns (zeros past n), each `[k][32]`.
+    data: Vec<Line>,
+}
+
+impl PackedB {
+    fn zeroed(k: usize, n: usize) -> Self {
+        PackedB { k, n, data: vec![Line([0.0; 16]); n.div_ceil(NR) * k * 2] }
+    }
+
+    fn floats_mut(&mut self) -> &mut [f32] {
+        // SAFETY: `Line` is 16 plain f32 with no padding (repr C, size 64).
+        unsafe { std::slice::from_raw_parts_mut(self.data.as_mut_ptr() as *mut f32, self.data.len() * 16) }
+    }
+
+    fn floats(&self) -> &[f32] {
+        // SAFETY: as in `floats_mut`.
+        unsafe { std::slice::from_raw_parts(self.data.as_ptr() as *const f32, self.data.len() * 16) }
+    }
+
+    /// `B = Wᵀ` for `W` (n × k) row-major with row stride `ldw` (a
+    /// `Linear` weight `(out, in)`, or a head's keys for q·kᵀ). `None`
+    /// without AVX-512.
+    pub fn new_transposed(w: &[f32], ldw: usize, n: usize, k: usize) -> Option<Self> {
+        if !available() {
+            return None;
+        }
+        assert!(n == 0 || w.len() >= (n - 1) * ldw + k, "W too short for {n} × {k} with stride {ldw}");
+        let mut p = PackedB::zeroed(k, n);
+        let panel = k * NR;
+        let fill = |(pi, dst): (usize, &mut [f32])| {
+            for j in 0..NR.min(n - pi * NR) {
+                let row = &w[(pi * NR + j) * ldw..][..k];
+                for (kk, &v) in row.iter().enumerate() {
+                    dst[kk * NR + j] = v;
+                }
+            }
+        };
+        if n * k >= PARALLEL_FROM {
+            use rayon::prelude::*;
+            p.floats_mut().par_chunks_mut(panel.max(1)).enumerate().for_each(fill);
+        } else {
+            p.floats_mut().chunks_mut(panel.max(1)).enumerate().for_each(fill);
+        }
+        Some(p)
+    }
+
+    /// `B` (k × n) row-major with row stride `ldb` (a head's values for
+    /// att·v, or activations). `None` without AVX-512.
+    pub fn new_rows(b: &[f32], ldb: usize, k: usize, n: usize) -> Option<Self> {
+        if !available() {
+            return None;
+        }
+        assert!(k == 0 || b.len() >= (k - 1) * ldb + n, "B too short for {k} × {n} with stride {ldb}");
+        let mut p = PackedB::zeroed(k, n);
+        let panel = k * NR;
+        for (pi, dst) in p.floats_mut().chunks_mut(panel.max(1)).enumerate() {
+            let (c0, w) = (pi * NR, NR.min(n - pi * NR));
+            for kk in 0..k {
+                dst[kk * NR..kk * NR + w].copy_from_slice(&b[kk * ldb + c0..kk * ldb + c0 + w]);
+            }
+        }
+        Some(p)
+    }
+
+    /// Depth (rows of B).
+    pub fn k(&self) -> usize {
+        self.k
+    }
+
+    /// Columns of B.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+}
+
+/// What is added to every product.
+#[derive(Clone, Copy)]
+pub enum Bias<'a> {
+    /// Nothing.
+    None,
+    /// One value per column of C (a `Linear` bias; length n).
+    PerColumn(&'a [f32]),
+    /// One value per row of C (a 1×1 convolution's bias; length m).
+    PerRow(&'a [f32]),
+}
+
+/// `C (m × n, row stride ldc) = A (m × k, row stride lda) · B + bias`,
+/// on the rayon pool's threads when `parallel` (and the product is large).
+///
+/// # Panics
+/// When a slice is too short for its shape.
+pub fn matmul(m: usize, a: &[f32], lda: usize, b: &PackedB, bias: Bias<'_>, c: &mut [f32], ldc: usize, parallel: bool) {
+    if m == 0 || b.n == 0 {
+        return;
+    }
+    assert!(c.len() >= (m - 1) * ldc + b.n && ldc >= b.n, "C too short");
+    // SAFETY: C's extent was checked, and `c` is borrowed mutably.
+    unsafe { matmul_to(m, a, lda, b, bias, c.as_mut_ptr(), ldc, parallel) }
+}
+
+/// [`matmul`] into C given by its first element, for callers that fill
+/// interleaved parts of one buffer from several threads (the heads of an
+/// attention).
+///
+/// # Safety
+/// `c` must be valid for writes at `i·ldc + j` for every i < m, j < n
+/// (`ldc ≥ n`), and nothing else may access those elements meanwhile.
+///
+/// # Panics
+/// When `a` or the bias is too short for its shape.
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn matmul_to(m: usize, a: &[f32], lda: usize, b: &PackedB, bias: Bias<'_>, c: *mut f32, ldc: usize, parallel: bool) {
+    let (k, n) = (b.k, b.n);
+    if m == 0 || n == 0 {
+        return;
+    }
+    assert!(a.len() >= (m - 1) * lda + k, "A too short");
+    match bias {
+        Bias::PerColumn(v) => assert!(v.len() >= n, "bias too short"),
+        Bias::PerRow(v) => assert!(v.len() >= m, "bias too short"),
+        Bias::None => {}
+    }
+    let panels = n.div_ceil(NR);
+    let threads = if parallel && m * n * k >= PARALLEL_FROM { rayon::current_num_threads().min(panels) } else { 1 };
+    let cp = SendPtr(c);
+    let run = |p0: usize, p1: usize| {
+        let mut apack = Vec::new();
+        // SAFETY: AVX-512F is present (a PackedB exists only then); reads
+        // stay inside the slices checked above, writes inside C as the
+        // caller promised; threads write disjoint column ranges of C.
+        #[cfg(target_arch = "x86_64")]
+        unsafe {
+            columns(m, a, lda, b, bias, cp.get(), ldc, p0, p1, &mut apack)
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = (p0, p1, &mut apack, &cp);
+    };
+    if threads <= 1 {
+        run(0, panels);
+        return;
+    }
+    let per = panels.div_ceil(threads);
+    rayon::scope(|s| {
+        for t in 1..threads {
+            let (p0, p1) = (t * per, ((t + 1) * per).min(panels));
+            if p0 < p1 {
+                s.spawn(move |_| run(p0, p1));
+            }
+        }
+        run(0, per.min(panels));
+    });
+}
+
+/// A buffer of `len` floats for a product to write in full (every element
+/// of C is stored by the first depth block), without zeroing it first.
+pub fn output_buffer(len: usize, fill: impl FnOnce(*mut f32)) -> Vec<f32> {
+    let mut v: Vec<std::mem::MaybeUninit<f32>> = Vec::with_capacity(len);
+    // SAFETY: MaybeUninit needs no initialisation.
+    unsafe { v.set_len(len) };
+    fill(v.as_mut_ptr() as *mut f32);
+    let mut v = std::mem::ManuallyDrop::new(v);
+    // SAFETY: `fill` wrote all `len` elements (the caller's contract:
+    // a product whose C is the whole buffer); same allocation and layout.
+    unsafe { Vec::from_raw_parts(v.as_mut_ptr() as *mut f32, len, v.capacity()) }
+}
+
+/// A raw pointer into C shared by threads that write disjoint parts of it.
+#[derive(Clone, Copy)]
+pub(super) struct SendPtr(pub(super) *mut f32);
+// SAFETY: used only as described above.
+unsafe impl Send for SendPtr {}
+unsafe impl Sync for SendPtr {}
+impl SendPtr {
+    pub(super) fn get(self) -> *mut f32 {
+        self.0
+    }
+}
+
+/// Column panels `p0..p1` of C, all rows.
+///
+/// # Safety
+/// AVX-512F; the shapes were checked by [`matmul`].
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn columns(m: usize, a: &[f32], lda: usize, b: &PackedB, bias: Bias<'_>, c: *mut f32, ldc: usize, p0: usize, p1: usize, apack: &mut Vec<f32>) {
+    let (k, n) = (b.k, b.n);
+    let bf = b.floats();
+    let mut pc = 0;
+    loop {
+        let kc = KC.min(k - pc);
+        let mut ic = 0;
+        while ic < m {
+            let mc = MC.min(m - ic);
+            let panels = mc.div_ceil(MR);
+            // A is copied into tile order when enough column panels reuse
+            // the copy; with few (att·v: 64 columns) the copy would cost as
+            // much as the products, so full tiles read A in place and only
+            // a last partial tile is copied (zero-padded).
+            let copy_all = p1 - p0 > COPY_A_FROM_PANELS;
+            let first_copied = if copy_all { 0 } else { mc / MR };
+            apack.clear();
+            apack.resize((panels - first_copied) * kc * MR, 0.0);
+            for r in first_copied * MR..mc {
+                let (pi, i) = (r / MR - first_copied, r % MR);
+                let row = &a[(ic + r) * lda + pc..][..kc];
+                let dst = &mut apack[pi * kc * MR..][..kc * MR];
+                for (p, &v) in row.iter().enumerate() {
+                    dst[p * MR + i] = v;
+                }
+            }
+            for jp in p0..p1 {
+                let j0 = jp * NR;
+                let cols = NR.min(n - j0);
+                let bp = &bf[jp * k * NR + pc * NR..][..kc * NR];
+                for pi in 0..panels {
+                    let r0 = ic + pi * MR;
+                    let rows = MR.min(m - r0);
+                    let init = if pc > 0 {
+                        Init::Add
+                    } else {
+                        match bias {
+                            Bias::None => Init::Zero,
+                            Bias::PerColumn(v) => Init::Columns(v[j0..].as_ptr()),
+                            Bias::PerRow(v) => Init::Rows(v[r0..].as_ptr()),
+                        }
+                    };
+                    let ct = unsafe { c.add(r0 * ldc + j0) };
+                    // SAFETY: the tile (rows × cols at r0, j0) lies inside
+                    // C; A in place is read at rows r0..r0+14 < m, depths
+                    // pc..pc+kc ≤ k.
+                    unsafe {
+                        if pi >= first_copied {
+                            tile::<true>(kc, apack[(pi - first_copied) * kc * MR..][..kc * MR].as_ptr(), 0, bp, ct, ldc, rows, cols, init)
+                        } else {
+                            tile::<false>(kc, a[r0 * lda + pc..].as_ptr(), lda, bp, ct, ldc, rows, cols, init)
+                        }
+                    };
+                }
+            }
+            ic += mc;
+        }
+        pc += kc;
+        if pc >= k {
+            break;
+        }
+    }
+}
+
+/// How a tile's sums start.
+#[derive(Clone, Copy)]
+enum Init {
+    Zero,
+    /// From C (a later depth block).
+    Add,
+    /// From the bias of each column (`cols` values).
+    Columns(*const f32),
+    /// From the bias of each row (`rows` values).
+    Rows(*const f32),
+}
+
+/// One `rows × cols` (≤ 14 × 32) tile of C over depth `kc`. A is in tile
+/// order (`COPIED`: value (i, p) at `a[p·14 + i]`) or in place (at
+/// `a[i·lda + p]`, all 14 rows readable).
+///
+/// # Safety
+/// AVX-512F; `a` holds the 14 × kc values as above, `b` `kc × 32`
+/// (64-byte aligned rows); `c` points at a tile with `rows` rows of `cols`
+/// writable floats, row stride `ldc`; the bias pointers hold `cols` /
+/// `rows` values.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+#[allow(clippy::too_many_arguments)]
+#[inline]
+unsafe fn tile<const COPIED: bool>(kc: usize, a: *const f32, lda: usize, b: &[f32], c: *mut f32, ldc: usize, rows: usize, cols: usize, init: Init) {
+    let m0: __mmask16 = if cols >= 16 { 0xffff } else { ((1u32 << cols) - 1) as u16 };
+    let m1: __mmask16 = if cols >= 32 { 0xffff } else if cols > 16 { ((1u32 << (cols - 16)) - 1) as u16 } else { 0 };
+    let mut acc = [[_mm512_setzero_ps(); 2]; MR];
+    // SAFETY (all pointer reads and writes): within the bounds stated above.
+    unsafe {
+        match init {
+            Init::Zero | Init::Add => {}
+            Init::Columns(v) => {
+                let (b0, b1) = (_mm512_maskz_loadu_ps(m0, v), _mm512_maskz_loadu_ps(m1, v.add(16)));
+                for t in acc.iter_mut() {
+                    *t = [b0, b1];
+                }
+            }
+            Init::Rows(v) => {
+                for (i, t) in acc.iter_mut().enumerate().take(rows) {
+                    let r = _mm512_set1_ps(*v.add(i));
+                    *t = [r, r];
+                }
+            }
+        }
+        let bp = b.as_ptr();
+        for p in 0..kc {
+            let b0 = _mm512_load_ps(bp.add(p * NR));
+            let b1 = _mm512_load_ps(bp.add(p * NR + 16));
+            for (i, t) in acc.iter_mut().enumerate() {
+                let ai = _mm512_set1_ps(if COPIED { *a.add(p * MR + i) } else { *a.add(i * lda + p) });
+                t[0] = _mm512_fmadd_ps(ai, b0, t[0]);
+                t[1] = _mm512_fmadd_ps(ai, b1, t[1]);
+            }
+        }
+        let add = matches!(init, Init::Add);
+        for (i, t) in acc.iter().enumerate().take(rows) {
+            let ci = c.add(i * ldc);
+            let (mut v0, mut v1) = (t[0], t[1]);
+            if add {
+                v0 = _mm512_add_ps(_mm512_maskz_loadu_ps(m0, ci), v0);
+                v1 = _mm512_add_ps(_mm512_maskz_loadu_ps(m1, ci.add(16)), v1);
+            }
+            _mm512_mask_storeu_ps(ci, m0, v0);
+            _mm512_mask_storeu_ps(ci.add(16), m1, v1);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn values(n: usize, seed: u32) -> Vec<f32> {
+        (0..n).map(|i| (((i as u32).wrapping_mul(2_654_435_761).wrapping_add(seed) >> 8) as f32 / 16_777_216.0) - 0.5).collect()
+    }
+
+    /// C = A·B + bias in f64, the reference.
+    fn reference(m: usize, k: usize, n: usize, a: &[f32], lda: usize, b_at: impl Fn(usize, usize) -> f32, bias: Bias<'_>) -> Vec<f64> {
+        let mut c = vec![0f64; m * n];
+        for i in 0..m {
+            for j in 0..n {
+                let mut s = match bias {
+                    Bias::None => 0.0,
+                    Bias::PerColumn(v) => v[j] as f64,
+                    Bias::PerRow(v) => v[i] as f64,
+                };
+                for p in 0..k {
+                    s += a[i * lda + p] as f64 * b_at(p, j) as f64;
+                }
+                c[i * n + j] = s;
+            }
+        }
+        c
+    }
+
+    #[test]
+    fn products_match_a_reference_on_edge_shapes() {
+        if !available() {
+            eprintln!("skipped: this CPU has no AVX-512F (the layers use candle's matmul)");
+            return;
+        }
+        // Shapes around the tile (14 × 32), block (336 rows, depth 256) and
+        // thread-split boundaries, with padded strides.
+        for &(m, k, n) in &[(1, 1, 1), (13, 7, 31), (14, 32, 32), (15, 257, 33), (337, 300, 70), (40, 513, 96), (3, 0, 5), (700, 64, 200)] {
+            let (lda, ldc) = (k + 3, n + 5);
+            let a = values(m * lda, 1);
+            let w = values(n * (k + 2), 2);
+            let bias_c = values(n, 3);
+            let bias_r = values(m, 4);
+            let pt = PackedB::new_transposed(&w, k + 2, n, k).unwrap();
+            let br = values(k * (n + 1), 5);
+            let pr = PackedB::new_rows(&br, n + 1, k, n).unwrap();
+            let cases: [(&PackedB, Bias<'_>, Box<dyn Fn(usize, usize) -> f32>); 3] = [
+                (&pt, Bias::PerColumn(&bias_c), Box::new(|p, j| w[j * (k + 2) + p])),
+                (&pr, Bias::PerRow(&bias_r), Box::new(|p, j| br[p * (n + 1) + j])),
+                (&pt, Bias::None, Box::new(|p, j| w[j * (k + 2) + p])),
+            ];
+            for (b, bias, at) in cases {
+                let want = reference(m, k, n, &a, lda, at, bias);
+                for parallel in [false, true] {
+                    let mut c = vec![f32::NAN; (m - 1) * ldc + n];
+                    matmul(m, &a, lda, b, bias, &mut c, ldc, parallel);
+                    for i in 0..m {
+                        for j in 0..n {
+                            let (g, e) = (c[i * ldc + j] as f64, want[i * n + j]);
+                            assert!((g - e).abs() <= 1e-5 * (1.0 + k as f64).sqrt(), "{m}×{k}×{n} at ({i}, {j}): {g} vs {e}");
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn threads_do_not_change_the_result() {
+        if !available() {
+            eprintln!("skipped: this CPU has no AVX-512F");
+            return;
+        }
+        let (m, k, n) = (100, 600, 130);
+        let a = values(m * k, 7);
+        let w = values(n * k, 8);
+        let b = PackedB::new_transposed(&w, k, n, k).unwrap();
+        let mut one = vec![0f32; m * n];
+        matmul(m, &a, k, &b, Bias::None, &mut one, n, false);
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap();
+        let mut three = vec![0f32; m * n];
+        pool.install(|| matmul(m, &a, k, &b, Bias::None, &mut three, n, true));
+        assert!(one.iter().zip(&three).all(|(x, y)| x.to_bits() == y.to_bits()));
+    }
+}
