@@ -7,7 +7,7 @@
 //! at load time, since HORT always runs at 224×224).
 
 use super::config::HortConfig;
-use super::layers::{Linear, linear};
+use super::layers::{Linear, QkvProjection, linear};
 use super::trace::Trace;
 use candle_core::{DType, Module, Result, Tensor};
 use candle_nn::{LayerNorm, VarBuilder, layer_norm};
@@ -16,9 +16,8 @@ use candle_nn::{LayerNorm, VarBuilder, layer_norm};
 #[derive(Clone, Debug)]
 struct Block {
     norm1: LayerNorm,
-    query: Linear,
-    key: Linear,
-    value: Linear,
+    /// `attention.attention.{query,key,value}`.
+    qkv: QkvProjection,
     dense: Linear,
     lambda1: Tensor,
     norm2: LayerNorm,
@@ -34,9 +33,7 @@ impl Block {
         let att = vb.pp("attention");
         Ok(Block {
             norm1: layer_norm(d, 1e-6, vb.pp("norm1"))?,
-            query: linear(d, d, att.pp("attention.query"))?,
-            key: linear(d, d, att.pp("attention.key"))?,
-            value: linear(d, d, att.pp("attention.value"))?,
+            qkv: QkvProjection::new(linear(d, d, att.pp("attention.query"))?, linear(d, d, att.pp("attention.key"))?, linear(d, d, att.pp("attention.value"))?, d),
             dense: linear(d, d, att.pp("output.dense"))?,
             lambda1: vb.get(d, "layer_scale1.lambda1")?,
             norm2: layer_norm(d, 1e-6, vb.pp("norm2"))?,
@@ -49,7 +46,8 @@ impl Block {
 
     fn forward(&self, x: &Tensor) -> Result<Tensor> {
         let h = self.norm1.forward(x)?;
-        let a = super::layers::attention(&self.query.forward(&h)?, &self.key.forward(&h)?, &self.value.forward(&h)?, self.heads)?;
+        let (q, k, v) = self.qkv.forward(&h)?;
+        let a = super::layers::attention(&q, &k, &v, self.heads)?;
         let x = (x + self.dense.forward(&a)?.broadcast_mul(&self.lambda1)?)?;
         let h = self.fc2.forward(&super::kernels::gelu_erf(&self.fc1.forward(&self.norm2.forward(&x)?)?)?)?;
         x + h.broadcast_mul(&self.lambda2)?

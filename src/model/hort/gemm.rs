@@ -125,6 +125,18 @@ impl PackedB {
         Some(p)
     }
 
+    /// The columns of several packed matrices of the same depth side by
+    /// side (`[B₁ B₂ …]`); `None` unless every part but the last has a
+    /// multiple of 32 columns (whole panels).
+    pub fn concat(parts: &[&PackedB]) -> Option<PackedB> {
+        let k = parts.first()?.k;
+        if parts.iter().any(|p| p.k != k) || parts[..parts.len() - 1].iter().any(|p| p.n % NR != 0) {
+            return None;
+        }
+        let data = parts.iter().flat_map(|p| p.data.iter().copied()).collect();
+        Some(PackedB { k, n: parts.iter().map(|p| p.n).sum(), data })
+    }
+
     /// Depth (rows of B).
     pub fn k(&self) -> usize {
         self.k

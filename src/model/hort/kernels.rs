@@ -84,6 +84,24 @@ pub(super) fn contiguous_f32<'a>(s: &'a CpuStorage, l: &Layout, op: &str) -> Res
     }
 }
 
+/// The values of a `(B, T, D)` tensor whose rows are contiguous and evenly
+/// spaced (a contiguous tensor, or a narrow of its last dimension): the
+/// slice from the first element, and the row stride.
+fn strided_rows<'a>(s: &'a CpuStorage, l: &Layout, op: &str) -> Result<(&'a [f32], usize)> {
+    let (dims, st) = (l.dims(), l.stride());
+    if !row_strided(dims, st) {
+        candle_core::bail!("{op}: rows must be contiguous and evenly spaced, got {dims:?} with strides {st:?}");
+    }
+    match s {
+        CpuStorage::F32(v) => Ok((&v[l.start_offset()..], st[1])),
+        _ => candle_core::bail!("{op}: f32 only"),
+    }
+}
+
+fn row_strided(dims: &[usize], st: &[usize]) -> bool {
+    dims.len() == 3 && st[2] == 1 && st[1] >= dims[2] && (dims[0] <= 1 || st[0] == dims[1] * st[1])
+}
+
 struct Softmax;
 
 impl CustomOp1 for Softmax {
@@ -151,7 +169,7 @@ impl CustomOp3 for Attention {
     }
 
     fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout, s3: &CpuStorage, l3: &Layout) -> Result<(CpuStorage, Shape)> {
-        let (q, k, v) = (contiguous_f32(s1, l1, self.name())?, contiguous_f32(s2, l2, self.name())?, contiguous_f32(s3, l3, self.name())?);
+        let ((q, lq), (k, lk), (v, lv)) = (strided_rows(s1, l1, self.name())?, strided_rows(s2, l2, self.name())?, strided_rows(s3, l3, self.name())?);
         let (b, t, hd) = l1.shape().dims3()?;
         let s = l2.shape().dims3()?.1;
         if l2.shape().dims3()? != (b, s, hd) || l3.shape().dims3()? != (b, s, hd) || hd % self.heads != 0 {
@@ -159,14 +177,18 @@ impl CustomOp3 for Attention {
         }
         let (h, dh) = (self.heads, hd / self.heads);
         let scale = (1.0 / (dh as f64).sqrt()) as f32;
-        let qs: Vec<f32> = q.iter().map(|x| x * scale).collect();
+        // The scaled queries, contiguous (B·T rows of hd).
+        let mut qs = Vec::with_capacity(b * t * hd);
+        for r in 0..b * t {
+            qs.extend(q[r * lq..r * lq + hd].iter().map(|x| x * scale));
+        }
         // Keys (as kᵀ) and values of every (sample, head), packed once.
         let packed: Vec<(PackedB, PackedB)> = (0..b * h)
             .into_par_iter()
             .map(|bh| {
-                let at = (bh / h) * s * hd + (bh % h) * dh;
-                let kt = PackedB::new_transposed(&k[at..], hd, s, dh);
-                let vp = PackedB::new_rows(&v[at..], hd, s, dh);
+                let (bi, hi) = (bh / h, bh % h);
+                let kt = PackedB::new_transposed(&k[bi * s * lk + hi * dh..], lk, s, dh);
+                let vp = PackedB::new_rows(&v[bi * s * lv + hi * dh..], lv, s, dh);
                 kt.zip(vp).ok_or_else(|| candle_core::Error::Msg("hort-attention needs AVX-512F".into()))
             })
             .collect::<Result<_>>()?;
@@ -212,8 +234,12 @@ impl CustomOp3 for Attention {
 /// Multi-head scaled dot-product attention on `(B, T, H·Dh)` queries and
 /// `(B, S, H·Dh)` keys and values, fused per block of queries (AVX-512F
 /// only: check [`gemm::available`]).
+///
+/// The three may be column ranges of one tensor (a fused q/k/v product):
+/// rows need only be contiguous and evenly spaced, nothing is copied then.
 pub fn attention(q: &Tensor, k: &Tensor, v: &Tensor, heads: usize) -> Result<Tensor> {
-    q.contiguous()?.apply_op3_no_bwd(&k.contiguous()?, &v.contiguous()?, &Attention { heads })
+    let rows = |t: &Tensor| if row_strided(t.dims(), t.stride()) { Ok(t.clone()) } else { t.contiguous() };
+    rows(q)?.apply_op3_no_bwd(&rows(k)?, &rows(v)?, &Attention { heads })
 }
 
 struct GeluErf;

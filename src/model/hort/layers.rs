@@ -51,6 +51,72 @@ impl Linear {
     }
 }
 
+impl Linear {
+    /// One layer computing several layers of the same input side by side
+    /// (output columns in the order given), or `None` when they are not all
+    /// packed (no AVX-512) or not of compatible shapes. A divergence from
+    /// the reference's separate q/k/v products: one product, the same sums.
+    pub fn concat(parts: &[&Linear]) -> Option<Linear> {
+        let mut weights = Vec::new();
+        let mut biases = Vec::new();
+        for p in parts {
+            match &p.imp {
+                LinearImpl::Packed { weight, bias } => {
+                    weights.push(weight.as_ref());
+                    biases.push(bias.as_ref());
+                }
+                LinearImpl::Candle(_) => return None,
+            }
+        }
+        let weight = PackedB::concat(&weights)?;
+        let bias = if biases.iter().all(|b| b.is_none()) {
+            None
+        } else {
+            let mut all = Vec::with_capacity(weight.n());
+            for (b, w) in biases.iter().zip(&weights) {
+                match b {
+                    Some(b) => all.extend_from_slice(b),
+                    None => all.extend(std::iter::repeat_n(0.0, w.n())),
+                }
+            }
+            Some(Arc::new(all))
+        };
+        Some(Linear { imp: LinearImpl::Packed { weight: Arc::new(weight), bias } })
+    }
+}
+
+/// Query, key and value projections of one input: three layers, or one
+/// product of their concatenation where [`Linear::concat`] can fuse them.
+#[derive(Clone, Debug)]
+pub enum QkvProjection {
+    /// Separate products (candle's matmul).
+    Separate(Linear, Linear, Linear),
+    /// One product; each part has `width` columns.
+    Fused(Linear, usize),
+}
+
+impl QkvProjection {
+    /// From the three layers (each `… → width`).
+    pub fn new(q: Linear, k: Linear, v: Linear, width: usize) -> Self {
+        match Linear::concat(&[&q, &k, &v]) {
+            Some(f) => QkvProjection::Fused(f, width),
+            None => QkvProjection::Separate(q, k, v),
+        }
+    }
+
+    /// `(q, k, v)` of `x` (for `Fused`, column ranges of one tensor).
+    pub fn forward(&self, x: &Tensor) -> Result<(Tensor, Tensor, Tensor)> {
+        match self {
+            QkvProjection::Separate(q, k, v) => Ok((q.forward(x)?, k.forward(x)?, v.forward(x)?)),
+            QkvProjection::Fused(f, w) => {
+                let y = f.forward(x)?;
+                let last = y.rank() - 1;
+                Ok((y.narrow(last, 0, *w)?, y.narrow(last, *w, *w)?, y.narrow(last, 2 * w, *w)?))
+            }
+        }
+    }
+}
+
 /// Runs `f` on the f32 values of `t` in row-major order (its own storage
 /// when contiguous, else a copy).
 fn with_f32<R>(t: &Tensor, f: impl FnOnce(&[f32]) -> R) -> Result<R> {
@@ -143,6 +209,27 @@ impl Conv1x1 {
         let dims = x.dims().to_vec();
         let (b, c) = (dims[0], dims[1]);
         let m: usize = dims[2..].iter().product();
+        if gemm::available() && x.dtype() == DType::F32 && self.weight.is_contiguous() {
+            // W·x on hortbench's product: x packed per sample as B (a row
+            // copy, cheap next to the products), W read as A.
+            let o = self.weight.dim(0)?;
+            let bias = self.bias.as_ref().map(|t| t.flatten_all()?.to_vec1::<f32>()).transpose()?;
+            let x = x.contiguous()?;
+            let out = with_f32(&x, |xv| {
+                with_f32(&self.weight, |w| {
+                    let mut out = vec![0f32; b * o * m];
+                    for (xb, ob) in xv.chunks(c * m.max(1)).zip(out.chunks_mut(o * m.max(1))) {
+                        let pb = PackedB::new_rows(xb, m, c, m).expect("AVX-512F was detected");
+                        let bias = bias.as_deref().map_or(Bias::None, Bias::PerRow);
+                        gemm::matmul(o, w, c, &pb, bias, ob, m, true);
+                    }
+                    out
+                })
+            })??;
+            let mut od = dims;
+            od[1] = o;
+            return Tensor::from_vec(out, od, x.device());
+        }
         let x2 = x.reshape((b, c, m))?;
         let mut y = self.weight.broadcast_left(b)?.matmul(&x2)?;
         if let Some(bias) = &self.bias {

@@ -4,7 +4,7 @@
 //! → GEGLU feed-forward, `proj_out`, and the residual to the query table.
 
 use super::config::HortConfig;
-use super::layers::{Linear, attention, linear, linear_no_bias};
+use super::layers::{Linear, QkvProjection, attention, linear, linear_no_bias};
 use super::trace::Trace;
 use candle_core::{Module, Result, Tensor};
 use candle_nn::{GroupNorm, LayerNorm, VarBuilder, group_norm, layer_norm};
@@ -36,11 +36,32 @@ impl Attn {
     }
 }
 
+/// The self-attention `attn1`: the same keys as [`Attn`], with the three
+/// projections of its one input fused into one product where possible.
+#[derive(Clone, Debug)]
+struct SelfAttn {
+    qkv: QkvProjection,
+    to_out: Linear,
+    heads: usize,
+}
+
+impl SelfAttn {
+    fn new(width: usize, inner: usize, heads: usize, vb: VarBuilder) -> Result<Self> {
+        let (q, k, v) = (linear_no_bias(width, inner, vb.pp("to_q"))?, linear_no_bias(width, inner, vb.pp("to_k"))?, linear_no_bias(width, inner, vb.pp("to_v"))?);
+        Ok(SelfAttn { qkv: QkvProjection::new(q, k, v, inner), to_out: linear(inner, width, vb.pp("to_out.0"))?, heads })
+    }
+
+    fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        let (q, k, v) = self.qkv.forward(x)?;
+        self.to_out.forward(&attention(&q, &k, &v, self.heads)?)
+    }
+}
+
 /// `BasicTransformerBlock` (`transformer_blocks.{b}`).
 #[derive(Clone, Debug)]
 struct Block {
     norm1: LayerNorm,
-    attn1: Attn,
+    attn1: SelfAttn,
     norm2: LayerNorm,
     attn2: Attn,
     norm3: LayerNorm,
@@ -53,7 +74,7 @@ impl Block {
         let (w, inner) = (cfg.width, cfg.heads * cfg.head_dim);
         Ok(Block {
             norm1: layer_norm(w, 1e-5, vb.pp("norm1"))?,
-            attn1: Attn::new(w, w, inner, cfg.heads, vb.pp("attn1"))?,
+            attn1: SelfAttn::new(w, inner, cfg.heads, vb.pp("attn1"))?,
             norm2: layer_norm(w, 1e-5, vb.pp("norm2"))?,
             attn2: Attn::new(w, cfg.dino_hidden, inner, cfg.heads, vb.pp("attn2"))?,
             norm3: layer_norm(w, 1e-5, vb.pp("norm3"))?,
@@ -64,7 +85,7 @@ impl Block {
 
     fn forward(&self, x: &Tensor, ctx: &Tensor, trace: &mut Trace, first: bool) -> Result<Tensor> {
         let n1 = self.norm1.forward(x)?;
-        let a1 = self.attn1.forward(&n1, &n1)?;
+        let a1 = self.attn1.forward(&n1)?;
         let x = (x + &a1)?;
         let a2 = self.attn2.forward(&self.norm2.forward(&x)?, ctx)?;
         let x = (x + &a2)?;
