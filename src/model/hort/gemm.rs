@@ -13,8 +13,9 @@
 //! 336 rows × 256 depths into panels of 14 rows (`[k][14]`); a 14 × 32 tile
 //! of C lives in 28 vector registers while the depth loop broadcasts one A
 //! value per row and multiplies it with two vectors of B (fused
-//! multiply-add). Threads split the column panels, so every element of C
-//! is summed in the same order at any thread count (deterministic). The
+//! multiply-add). Threads take blocks of C (rows, and columns for short
+//! A) one at a time; every element of C is summed in the same order at
+//! any thread count (deterministic). The
 //! sums run in 256-deep blocks, in order: the result differs from a
 //! sequential sum only by rounding.
 //!
@@ -35,6 +36,8 @@ const KC: usize = 256;
 const MC: usize = MR * 24;
 /// A thread's share of column panels above which A is copied into tile order.
 const COPY_A_FROM_PANELS: usize = 4;
+/// Rows of C per unit of parallel work.
+const PART_ROWS: usize = MR * 8;
 /// Below this many multiply-adds a product runs on one thread.
 const PARALLEL_FROM: usize = 1 << 18;
 
@@ -196,34 +199,47 @@ pub unsafe fn matmul_to(m: usize, a: &[f32], lda: usize, b: &PackedB, bias: Bias
         Bias::None => {}
     }
     let panels = n.div_ceil(NR);
-    let threads = if parallel && m * n * k >= PARALLEL_FROM { rayon::current_num_threads().min(panels) } else { 1 };
+    let threads = if parallel && m * n * k >= PARALLEL_FROM { rayon::current_num_threads() } else { 1 };
     let cp = SendPtr(c);
-    let run = |p0: usize, p1: usize| {
-        let mut apack = Vec::new();
-        // SAFETY: AVX-512F is present (a PackedB exists only then); reads
-        // stay inside the slices checked above, writes inside C as the
-        // caller promised; threads write disjoint column ranges of C.
+    // SAFETY (for `part`): AVX-512F is present (a PackedB exists only
+    // then); reads stay inside the slices checked above, writes inside C as
+    // the caller promised; parts write disjoint blocks of C.
+    let part = |r0: usize, rows: usize, p0: usize, p1: usize, apack: &mut Vec<f32>| {
+        let bias = match bias {
+            Bias::PerRow(v) => Bias::PerRow(&v[r0..]),
+            other => other,
+        };
         #[cfg(target_arch = "x86_64")]
         unsafe {
-            columns(m, a, lda, b, bias, cp.get(), ldc, p0, p1, &mut apack)
+            columns(rows, &a[r0 * lda..], lda, b, bias, cp.get().add(r0 * ldc), ldc, p0, p1, apack)
         };
         #[cfg(not(target_arch = "x86_64"))]
-        let _ = (p0, p1, &mut apack, &cp);
+        let _ = (r0, rows, p0, p1, apack, &cp, bias);
     };
     if threads <= 1 {
-        run(0, panels);
+        part(0, m, 0, panels, &mut Vec::new());
         return;
     }
-    let per = panels.div_ceil(threads);
-    rayon::scope(|s| {
-        for t in 1..threads {
-            let (p0, p1) = (t * per, ((t + 1) * per).min(panels));
-            if p0 < p1 {
-                s.spawn(move |_| run(p0, p1));
-            }
-        }
-        run(0, per.min(panels));
-    });
+    use rayon::prelude::*;
+    let n_rows = m.div_ceil(PART_ROWS);
+    if n_rows >= 4 * threads {
+        // Blocks of 112 rows (all columns) handed out one at a time, so that
+        // a thread slowed by other work on the machine takes fewer
+        // (measured on the sparse decoder's shapes: 8% faster than halving
+        // the columns between 2 threads).
+        (0..n_rows).into_par_iter().with_max_len(1).for_each_init(Vec::new, |apack, ri| {
+            let r0 = ri * PART_ROWS;
+            part(r0, PART_ROWS.min(m - r0), 0, panels, apack);
+        });
+    } else {
+        // A short A (the image encoder's 257 rows): each thread all rows of
+        // an equal share of the columns (finer shares repack A and were
+        // slower).
+        let per = panels.div_ceil(threads);
+        (0..panels.div_ceil(per)).into_par_iter().with_max_len(1).for_each_init(Vec::new, |apack, t| {
+            part(0, m, t * per, ((t + 1) * per).min(panels), apack);
+        });
+    }
 }
 
 /// A buffer of `len` floats for a product to write in full (every element
