@@ -255,6 +255,111 @@ pub fn output_buffer(len: usize, fill: impl FnOnce(*mut f32)) -> Vec<f32> {
     unsafe { Vec::from_raw_parts(v.as_mut_ptr() as *mut f32, len, v.capacity()) }
 }
 
+/// A left-hand side `A` (m × k) packed once in tile order (an attention
+/// head's keys, multiplied with every block of queries).
+pub struct PackedA {
+    m: usize,
+    k: usize,
+    /// Panels of 14 rows (zeros past m), each `[k][14]`.
+    data: Vec<f32>,
+}
+
+impl PackedA {
+    /// `A` row-major with row stride `lda`. `None` without AVX-512.
+    pub fn new(a: &[f32], lda: usize, m: usize, k: usize) -> Option<Self> {
+        if !available() {
+            return None;
+        }
+        assert!(m == 0 || a.len() >= (m - 1) * lda + k, "A too short for {m} × {k} with stride {lda}");
+        let mut data = vec![0f32; m.div_ceil(MR) * k * MR];
+        for r in 0..m {
+            let (pi, i) = (r / MR, r % MR);
+            for (p, &v) in a[r * lda..][..k].iter().enumerate() {
+                data[pi * k * MR + p * MR + i] = v;
+            }
+        }
+        Some(PackedA { m, k, data })
+    }
+}
+
+/// `C (m × n, row stride ldc) = A · B` with both sides packed, on the
+/// calling thread.
+///
+/// # Panics
+/// When the depths differ or C is too short.
+pub fn matmul_packed(a: &PackedA, b: &PackedB, c: &mut [f32], ldc: usize) {
+    let (m, k, n) = (a.m, a.k, b.n);
+    assert_eq!(k, b.k, "depths differ");
+    if m == 0 || n == 0 {
+        return;
+    }
+    assert!(c.len() >= (m - 1) * ldc + n && ldc >= n, "C too short");
+    let bf = b.floats();
+    let mut pc = 0;
+    loop {
+        let kc = KC.min(k - pc);
+        for jp in 0..n.div_ceil(NR) {
+            let (j0, bp) = (jp * NR, &bf[jp * k * NR + pc * NR..][..kc * NR]);
+            for pi in 0..m.div_ceil(MR) {
+                let r0 = pi * MR;
+                let init = if pc > 0 { Init::Add } else { Init::Zero };
+                // SAFETY: AVX-512F (a PackedB exists); the A panel holds
+                // 14 × k values, the tile lies inside C (checked above).
+                #[cfg(target_arch = "x86_64")]
+                unsafe {
+                    tile::<true>(kc, a.data[pi * k * MR + pc * MR..].as_ptr(), MR, bp, c.as_mut_ptr().add(r0 * ldc + j0), ldc, MR.min(m - r0), NR.min(n - j0), init)
+                };
+            }
+        }
+        pc += kc;
+        if pc >= k {
+            break;
+        }
+    }
+}
+
+/// `C (m × n, row stride ldc) = A · B` where A is given transposed:
+/// value (i, p) at `at[p·ldat + i]` (the softmax-weighted scores of a block
+/// of queries, one row per key), on the calling thread.
+///
+/// # Safety
+/// `c` must be valid for writes at `i·ldc + j` for i < m, j < n (ldc ≥ n),
+/// with nothing else accessing them meanwhile.
+///
+/// # Panics
+/// When `at` is too short: it must hold `(k − 1)·ldat + 14·⌈m/14⌉` values
+/// (whole tiles of rows are read; rows past m only feed discarded sums).
+pub unsafe fn matmul_transposed_a_to(m: usize, at: &[f32], ldat: usize, b: &PackedB, c: *mut f32, ldc: usize) {
+    let (k, n) = (b.k, b.n);
+    if m == 0 || n == 0 {
+        return;
+    }
+    assert!(ldat >= m.div_ceil(MR) * MR && (k == 0 || at.len() >= (k - 1) * ldat + m.div_ceil(MR) * MR), "A too short");
+    let bf = b.floats();
+    let mut pc = 0;
+    loop {
+        let kc = KC.min(k - pc);
+        for jp in 0..n.div_ceil(NR) {
+            let (j0, bp) = (jp * NR, &bf[jp * k * NR + pc * NR..][..kc * NR]);
+            for pi in 0..m.div_ceil(MR) {
+                let r0 = pi * MR;
+                let init = if pc > 0 { Init::Add } else { Init::Zero };
+                // SAFETY: AVX-512F (a PackedB exists); A reads stay inside
+                // `at` (checked above), the tile inside C (the caller's
+                // promise).
+                #[cfg(target_arch = "x86_64")]
+                unsafe {
+                    tile::<true>(kc, at[pc * ldat + r0..].as_ptr(), ldat, bp, c.add(r0 * ldc + j0), ldc, MR.min(m - r0), NR.min(n - j0), init)
+                };
+            }
+        }
+        pc += kc;
+        if pc >= k {
+            break;
+        }
+    }
+}
+
 /// A raw pointer into C shared by threads that write disjoint parts of it.
 #[derive(Clone, Copy)]
 pub(super) struct SendPtr(pub(super) *mut f32);
@@ -322,7 +427,7 @@ unsafe fn columns(m: usize, a: &[f32], lda: usize, b: &PackedB, bias: Bias<'_>, 
                     // pc..pc+kc ≤ k.
                     unsafe {
                         if pi >= first_copied {
-                            tile::<true>(kc, apack[(pi - first_copied) * kc * MR..][..kc * MR].as_ptr(), 0, bp, ct, ldc, rows, cols, init)
+                            tile::<true>(kc, apack[(pi - first_copied) * kc * MR..][..kc * MR].as_ptr(), MR, bp, ct, ldc, rows, cols, init)
                         } else {
                             tile::<false>(kc, a[r0 * lda + pc..].as_ptr(), lda, bp, ct, ldc, rows, cols, init)
                         }
@@ -350,9 +455,10 @@ enum Init {
     Rows(*const f32),
 }
 
-/// One `rows × cols` (≤ 14 × 32) tile of C over depth `kc`. A is in tile
-/// order (`COPIED`: value (i, p) at `a[p·14 + i]`) or in place (at
-/// `a[i·lda + p]`, all 14 rows readable).
+/// One `rows × cols` (≤ 14 × 32) tile of C over depth `kc`. A is stored
+/// depth-major (`COPIED`: value (i, p) at `a[p·lda + i]`, `lda` = 14 in
+/// tile order) or row-major in place (at `a[i·lda + p]`); all 14 rows
+/// must be readable.
 ///
 /// # Safety
 /// AVX-512F; `a` holds the 14 × kc values as above, `b` `kc × 32`
@@ -389,7 +495,7 @@ unsafe fn tile<const COPIED: bool>(kc: usize, a: *const f32, lda: usize, b: &[f3
             let b0 = _mm512_load_ps(bp.add(p * NR));
             let b1 = _mm512_load_ps(bp.add(p * NR + 16));
             for (i, t) in acc.iter_mut().enumerate() {
-                let ai = _mm512_set1_ps(if COPIED { *a.add(p * MR + i) } else { *a.add(i * lda + p) });
+                let ai = _mm512_set1_ps(if COPIED { *a.add(p * lda + i) } else { *a.add(i * lda + p) });
                 t[0] = _mm512_fmadd_ps(ai, b0, t[0]);
                 t[1] = _mm512_fmadd_ps(ai, b1, t[1]);
             }

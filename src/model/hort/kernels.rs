@@ -18,7 +18,7 @@
 //! was the largest single cost of the decoder (153 ms of ~490 ms per block,
 //! `cargo bench --bench hort_model -- ops`). GELU keeps candle's own erf.
 
-use super::gemm::{self, Bias, PackedB, SendPtr};
+use super::gemm::{self, PackedA, PackedB, SendPtr};
 use candle_core::{CpuStorage, CustomOp1, CustomOp3, Layout, Result, Shape, Tensor};
 use rayon::prelude::*;
 
@@ -182,14 +182,14 @@ impl CustomOp3 for Attention {
         for r in 0..b * t {
             qs.extend(q[r * lq..r * lq + hd].iter().map(|x| x * scale));
         }
-        // Keys (as kᵀ) and values of every (sample, head), packed once.
-        let packed: Vec<(PackedB, PackedB)> = (0..b * h)
+        // Keys and values of every (sample, head), packed once.
+        let packed: Vec<(PackedA, PackedB)> = (0..b * h)
             .into_par_iter()
             .map(|bh| {
                 let (bi, hi) = (bh / h, bh % h);
-                let kt = PackedB::new_transposed(&k[bi * s * lk + hi * dh..], lk, s, dh);
+                let ka = PackedA::new(&k[bi * s * lk + hi * dh..], lk, s, dh);
                 let vp = PackedB::new_rows(&v[bi * s * lv + hi * dh..], lv, s, dh);
-                kt.zip(vp).ok_or_else(|| candle_core::Error::Msg("hort-attention needs AVX-512F".into()))
+                ka.zip(vp).ok_or_else(|| candle_core::Error::Msg("hort-attention needs AVX-512F".into()))
             })
             .collect::<Result<_>>()?;
         let mut out = vec![0f32; b * t * hd];
@@ -200,26 +200,33 @@ impl CustomOp3 for Attention {
             let (bi, hi) = (bh / h, bh % h);
             let r0 = blk * ATTENTION_ROWS;
             let rows = ATTENTION_ROWS.min(t - r0);
-            let (kt, vp) = &packed[bh];
-            scores.resize(rows * s, 0.0);
+            let (ka, vp) = &packed[bh];
             let at = (bi * t + r0) * hd + hi * dh;
-            gemm::matmul(rows, &qs[at..], hd, kt, Bias::None, scores, s, false);
-            // The softmax's exponentials; its division by the row sum is
-            // applied to the 64 outputs of the row instead of to its S
-            // probabilities (the same value up to rounding).
+            // The scores transposed, one row of 56 queries per key (k·qᵀ):
+            // the layout the value product reads as its left-hand side
+            // without a copy.
+            let qb = PackedB::new_transposed(&qs[at..], hd, rows, dh).expect("AVX-512F was detected");
+            scores.resize(s * ATTENTION_ROWS, 0.0);
+            gemm::matmul_packed(ka, &qb, scores, ATTENTION_ROWS);
+            // The softmax's exponentials per query (down the columns); its
+            // division by the sum is applied to the query's 64 outputs
+            // instead of to its S probabilities (the same value up to
+            // rounding).
             let mut inv = [0f32; ATTENTION_ROWS];
-            for (row, iv) in scores.chunks_mut(s).zip(inv.iter_mut()) {
-                // SAFETY: AVX-512F is present (a PackedB exists only then).
-                #[cfg(target_arch = "x86_64")]
-                {
-                    *iv = 1.0 / unsafe { simd::exp_shifted(row) };
-                }
+            // SAFETY: AVX-512F is present (a PackedB exists only then).
+            #[cfg(target_arch = "x86_64")]
+            unsafe {
+                simd::exp_shifted_columns(scores, ATTENTION_ROWS, s, rows, &mut inv)
+            };
+            for v in inv.iter_mut() {
+                *v = 1.0 / *v;
             }
             // SAFETY: this task alone touches rows r0..r0+rows, columns
-            // hi·dh..(hi+1)·dh of `out` (row stride hd), all inside it.
+            // hi·dh..(hi+1)·dh of `out` (row stride hd), all inside it;
+            // `scores` holds s rows of 56.
             unsafe {
                 let o = optr.get().add(at);
-                gemm::matmul_to(rows, scores, s, vp, Bias::None, o, hd, false);
+                gemm::matmul_transposed_a_to(rows, scores, ATTENTION_ROWS, vp, o, hd);
                 for (i, &iv) in inv.iter().enumerate().take(rows) {
                     for j in 0..dh {
                         *o.add(i * hd + j) *= iv;
@@ -328,6 +335,32 @@ mod simd {
             _mm512_mask_storeu_ps(p.add(full), tail, e);
             sum = _mm512_mask_add_ps(sum, tail, sum, e);
             _mm512_reduce_add_ps(sum)
+        }
+    }
+
+    /// For each of the first `cols` columns of the `rows × ld` matrix `m`:
+    /// replaces each value v by exp(v − max of its column) and writes the
+    /// column's sum of them to `sums`.
+    #[target_feature(enable = "avx512f")]
+    pub(super) fn exp_shifted_columns(m: &mut [f32], ld: usize, rows: usize, cols: usize, sums: &mut [f32]) {
+        assert!(cols <= ld && sums.len() >= cols && m.len() >= rows * ld);
+        let p = m.as_mut_ptr();
+        for c0 in (0..cols).step_by(16) {
+            let k: __mmask16 = if cols - c0 >= 16 { 0xffff } else { ((1u32 << (cols - c0)) - 1) as u16 };
+            // SAFETY (loads and stores): row r, columns c0.. masked to cols.
+            unsafe {
+                let mut mx = _mm512_set1_ps(f32::NEG_INFINITY);
+                for r in 0..rows {
+                    mx = _mm512_mask_max_ps(mx, k, mx, _mm512_maskz_loadu_ps(k, p.add(r * ld + c0)));
+                }
+                let mut sum = _mm512_setzero_ps();
+                for r in 0..rows {
+                    let e = exp_neg16(_mm512_sub_ps(_mm512_maskz_loadu_ps(k, p.add(r * ld + c0)), mx));
+                    _mm512_mask_storeu_ps(p.add(r * ld + c0), k, e);
+                    sum = _mm512_mask_add_ps(sum, k, sum, e);
+                }
+                _mm512_mask_storeu_ps(sums.as_mut_ptr().add(c0), k, sum);
+            }
         }
     }
 
