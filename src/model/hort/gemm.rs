@@ -117,15 +117,20 @@ impl PackedB {
             return None;
         }
         assert!(k == 0 || b.len() >= (k - 1) * ldb + n, "B too short for {k} × {n} with stride {ldb}");
-        let mut p = PackedB::zeroed(k, n);
-        let panel = k * NR;
-        for (pi, dst) in p.floats_mut().chunks_mut(panel.max(1)).enumerate() {
+        // Built line by line (no zero fill first: this runs per call on
+        // activations, tens of MB in the dense decoder).
+        let mut data = Vec::with_capacity(n.div_ceil(NR) * k * 2);
+        for pi in 0..n.div_ceil(NR) {
             let (c0, w) = (pi * NR, NR.min(n - pi * NR));
             for kk in 0..k {
-                dst[kk * NR..kk * NR + w].copy_from_slice(&b[kk * ldb + c0..kk * ldb + c0 + w]);
+                let mut row = [0f32; NR];
+                row[..w].copy_from_slice(&b[kk * ldb + c0..][..w]);
+                let (lo, hi) = row.split_at(16);
+                data.push(Line(lo.try_into().expect("16 floats")));
+                data.push(Line(hi.try_into().expect("16 floats")));
             }
         }
-        Some(p)
+        Some(PackedB { k, n, data })
     }
 
     /// The columns of several packed matrices of the same depth side by

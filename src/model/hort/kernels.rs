@@ -192,47 +192,50 @@ impl CustomOp3 for Attention {
                 ka.zip(vp).ok_or_else(|| candle_core::Error::Msg("hort-attention needs AVX-512F".into()))
             })
             .collect::<Result<_>>()?;
-        let mut out = vec![0f32; b * t * hd];
-        let optr = SendPtr(out.as_mut_ptr());
         let blocks = t.div_ceil(ATTENTION_ROWS);
-        (0..b * h * blocks).into_par_iter().for_each_init(Vec::new, |scores, task| {
-            let (bh, blk) = (task / blocks, task % blocks);
-            let (bi, hi) = (bh / h, bh % h);
-            let r0 = blk * ATTENTION_ROWS;
-            let rows = ATTENTION_ROWS.min(t - r0);
-            let (ka, vp) = &packed[bh];
-            let at = (bi * t + r0) * hd + hi * dh;
-            // The scores transposed, one row of 56 queries per key (k·qᵀ):
-            // the layout the value product reads as its left-hand side
-            // without a copy.
-            let qb = PackedB::new_transposed(&qs[at..], hd, rows, dh).expect("AVX-512F was detected");
-            scores.resize(s * ATTENTION_ROWS, 0.0);
-            gemm::matmul_packed(ka, &qb, scores, ATTENTION_ROWS);
-            // The softmax's exponentials per query (down the columns); its
-            // division by the sum is applied to the query's 64 outputs
-            // instead of to its S probabilities (the same value up to
-            // rounding).
-            let mut inv = [0f32; ATTENTION_ROWS];
-            // SAFETY: AVX-512F is present (a PackedB exists only then).
-            #[cfg(target_arch = "x86_64")]
-            unsafe {
-                simd::exp_shifted_columns(scores, ATTENTION_ROWS, s, rows, &mut inv)
-            };
-            for v in inv.iter_mut() {
-                *v = 1.0 / *v;
-            }
-            // SAFETY: this task alone touches rows r0..r0+rows, columns
-            // hi·dh..(hi+1)·dh of `out` (row stride hd), all inside it;
-            // `scores` holds s rows of 56.
-            unsafe {
-                let o = optr.get().add(at);
-                gemm::matmul_transposed_a_to(rows, scores, ATTENTION_ROWS, vp, o, hd);
-                for (i, &iv) in inv.iter().enumerate().take(rows) {
-                    for j in 0..dh {
-                        *o.add(i * hd + j) *= iv;
+        // Every (sample, head, block) task writes its rows × dh outputs in
+        // full, so the buffer is not zeroed first.
+        let out = gemm::output_buffer(b * t * hd, |optr| {
+            let optr = SendPtr(optr);
+            (0..b * h * blocks).into_par_iter().for_each_init(Vec::new, |scores, task| {
+                let (bh, blk) = (task / blocks, task % blocks);
+                let (bi, hi) = (bh / h, bh % h);
+                let r0 = blk * ATTENTION_ROWS;
+                let rows = ATTENTION_ROWS.min(t - r0);
+                let (ka, vp) = &packed[bh];
+                let at = (bi * t + r0) * hd + hi * dh;
+                // The scores transposed, one row of 56 queries per key (k·qᵀ):
+                // the layout the value product reads as its left-hand side
+                // without a copy.
+                let qb = PackedB::new_transposed(&qs[at..], hd, rows, dh).expect("AVX-512F was detected");
+                scores.resize(s * ATTENTION_ROWS, 0.0);
+                gemm::matmul_packed(ka, &qb, scores, ATTENTION_ROWS);
+                // The softmax's exponentials per query (down the columns); its
+                // division by the sum is applied to the query's 64 outputs
+                // instead of to its S probabilities (the same value up to
+                // rounding).
+                let mut inv = [0f32; ATTENTION_ROWS];
+                // SAFETY: AVX-512F is present (a PackedB exists only then).
+                #[cfg(target_arch = "x86_64")]
+                unsafe {
+                    simd::exp_shifted_columns(scores, ATTENTION_ROWS, s, rows, &mut inv)
+                };
+                for v in inv.iter_mut() {
+                    *v = 1.0 / *v;
+                }
+                // SAFETY: this task alone touches rows r0..r0+rows, columns
+                // hi·dh..(hi+1)·dh of `out` (row stride hd), all inside it;
+                // `scores` holds s rows of 56.
+                unsafe {
+                    let o = optr.get().add(at);
+                    gemm::matmul_transposed_a_to(rows, scores, ATTENTION_ROWS, vp, o, hd);
+                    for (i, &iv) in inv.iter().enumerate().take(rows) {
+                        for j in 0..dh {
+                            *o.add(i * hd + j) *= iv;
+                        }
                     }
                 }
-            }
+            });
         });
         Ok((CpuStorage::F32(out), Shape::from((b, t, hd))))
     }

@@ -217,13 +217,15 @@ impl Conv1x1 {
             let x = x.contiguous()?;
             let out = with_f32(&x, |xv| {
                 with_f32(&self.weight, |w| {
-                    let mut out = vec![0f32; b * o * m];
-                    for (xb, ob) in xv.chunks(c * m.max(1)).zip(out.chunks_mut(o * m.max(1))) {
-                        let pb = PackedB::new_rows(xb, m, c, m).expect("AVX-512F was detected");
-                        let bias = bias.as_deref().map_or(Bias::None, Bias::PerRow);
-                        gemm::matmul(o, w, c, &pb, bias, ob, m, true);
-                    }
-                    out
+                    gemm::output_buffer(b * o * m, |out| {
+                        for (bi, xb) in xv.chunks(c * m.max(1)).enumerate().take(b) {
+                            let pb = PackedB::new_rows(xb, m, c, m).expect("AVX-512F was detected");
+                            let bias = bias.as_deref().map_or(Bias::None, Bias::PerRow);
+                            // SAFETY: sample bi's (o × m) block of the
+                            // buffer, written in full.
+                            unsafe { gemm::matmul_to(o, w, c, &pb, bias, out.add(bi * o * m), m, true) };
+                        }
+                    })
                 })
             })??;
             let mut od = dims;
