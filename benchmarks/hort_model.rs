@@ -13,9 +13,10 @@
 //!    the peak RSS.
 //!
 //! 3. `ops` (only when asked: `cargo bench --bench hort_model -- ops`): the
-//!    pieces of one sparse-decoder block at full size, best of 5 each.
+//!    pieces of one sparse-decoder block at full size, best of 5 each,
+//!    candle's way next to hortbench's.
 //!
-//! Threads: candle's matmul and the kNN follow rayon (`RAYON_NUM_THREADS`,
+//! Threads: the matrix products and the kNN follow rayon (`RAYON_NUM_THREADS`,
 //! default one per core). The official PyTorch figure to compare with
 //! (../shared/golden/hort_tiny/full_model_timing.json, same kind of 2-core
 //! machine, idle) is 5.45–6.14 s per forward; compare only figures taken
