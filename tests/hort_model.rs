@@ -219,6 +219,10 @@ fn checkpoint_key_problems_are_listed() {
     }
     assert!(msg.contains("1 missing, 1 unexpected, 1 mis-shaped"), "{msg}");
     assert!(msg.contains("backbone.proj_in.weight") && msg.contains("model needs [64], file has [65]"), "{msg}");
+    // The check without a build (`convert`, `model info`) and the consuming
+    // build (`load_model`) report the same lists.
+    assert_eq!(ck.check(&cfg).expect_err("check").to_string(), msg);
+    assert_eq!(ck.into_model(&cfg).err().expect("into_model").to_string(), msg);
 }
 
 #[test]
