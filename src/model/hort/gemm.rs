@@ -426,11 +426,11 @@ unsafe fn columns(m: usize, a: &[f32], lda: usize, b: &PackedB, bias: Bias<'_>, 
                             Bias::PerRow(v) => Init::Rows(v[r0..].as_ptr()),
                         }
                     };
-                    let ct = unsafe { c.add(r0 * ldc + j0) };
                     // SAFETY: the tile (rows × cols at r0, j0) lies inside
-                    // C; A in place is read at rows r0..r0+14 < m, depths
-                    // pc..pc+kc ≤ k.
+                    // C; A in place (full tiles only) is read at rows
+                    // r0..r0+14 ≤ m, depths pc..pc+kc ≤ k.
                     unsafe {
+                        let ct = c.add(r0 * ldc + j0);
                         if pi >= first_copied {
                             tile::<true>(kc, apack[(pi - first_copied) * kc * MR..][..kc * MR].as_ptr(), MR, bp, ct, ldc, rows, cols, init)
                         } else {
