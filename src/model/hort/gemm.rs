@@ -299,28 +299,12 @@ pub fn matmul_packed(a: &PackedA, b: &PackedB, c: &mut [f32], ldc: usize) {
         return;
     }
     assert!(c.len() >= (m - 1) * ldc + n && ldc >= n, "C too short");
-    let bf = b.floats();
-    let mut pc = 0;
-    loop {
-        let kc = KC.min(k - pc);
-        for jp in 0..n.div_ceil(NR) {
-            let (j0, bp) = (jp * NR, &bf[jp * k * NR + pc * NR..][..kc * NR]);
-            for pi in 0..m.div_ceil(MR) {
-                let r0 = pi * MR;
-                let init = if pc > 0 { Init::Add } else { Init::Zero };
-                // SAFETY: AVX-512F (a PackedB exists); the A panel holds
-                // 14 × k values, the tile lies inside C (checked above).
-                #[cfg(target_arch = "x86_64")]
-                unsafe {
-                    tile::<true>(kc, a.data[pi * k * MR + pc * MR..].as_ptr(), MR, bp, c.as_mut_ptr().add(r0 * ldc + j0), ldc, MR.min(m - r0), NR.min(n - j0), init)
-                };
-            }
-        }
-        pc += kc;
-        if pc >= k {
-            break;
-        }
-    }
+    // SAFETY: AVX-512F (a PackedB exists); panel pi of A holds 14 × k
+    // values from `data[pi·k·14]`, depth p at +p·14; C was checked above.
+    #[cfg(target_arch = "x86_64")]
+    unsafe {
+        depth_major(m, b, |pc, r0| a.data.get((r0 / MR) * k * MR + pc * MR..).map_or(a.data.as_ptr(), |s| s.as_ptr()), MR, c.as_mut_ptr(), ldc)
+    };
 }
 
 /// `C (m × n, row stride ldc) = A · B` where A is given transposed:
@@ -340,22 +324,37 @@ pub unsafe fn matmul_transposed_a_to(m: usize, at: &[f32], ldat: usize, b: &Pack
         return;
     }
     assert!(ldat >= m.div_ceil(MR) * MR && (k == 0 || at.len() >= (k - 1) * ldat + m.div_ceil(MR) * MR), "A too short");
+    // SAFETY: AVX-512F (a PackedB exists); A reads stay inside `at`
+    // (checked above), the tiles inside C (the caller's promise).
+    #[cfg(target_arch = "x86_64")]
+    unsafe {
+        // (With k = 0 nothing is read: the pointer may then be any.)
+        depth_major(m, b, |pc, r0| at.get(pc * ldat + r0..).map_or(at.as_ptr(), |s| s.as_ptr()), ldat, c, ldc)
+    };
+}
+
+/// The tiles of `C (m × n) = A · B` on the calling thread, for an A
+/// already in depth-major order: `a_at(p, r0)` points at A's value
+/// (r0, p) of a tile's first row r0 (a multiple of 14); the tile's rows
+/// follow at stride 1, its depths at stride `a_k`.
+///
+/// # Safety
+/// AVX-512F; all 14 rows × the depths of every tile readable from
+/// `a_at`; C valid for writes at `i·ldc + j`, i < m, j < n.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn depth_major(m: usize, b: &PackedB, a_at: impl Fn(usize, usize) -> *const f32, a_k: usize, c: *mut f32, ldc: usize) {
+    let (k, n) = (b.k, b.n);
     let bf = b.floats();
     let mut pc = 0;
     loop {
         let kc = KC.min(k - pc);
         for jp in 0..n.div_ceil(NR) {
             let (j0, bp) = (jp * NR, &bf[jp * k * NR + pc * NR..][..kc * NR]);
-            for pi in 0..m.div_ceil(MR) {
-                let r0 = pi * MR;
+            for r0 in (0..m).step_by(MR) {
                 let init = if pc > 0 { Init::Add } else { Init::Zero };
-                // SAFETY: AVX-512F (a PackedB exists); A reads stay inside
-                // `at` (checked above), the tile inside C (the caller's
-                // promise).
-                #[cfg(target_arch = "x86_64")]
-                unsafe {
-                    tile::<true>(kc, at[pc * ldat + r0..].as_ptr(), ldat, bp, c.add(r0 * ldc + j0), ldc, MR.min(m - r0), NR.min(n - j0), init)
-                };
+                // SAFETY: as the function's contract.
+                unsafe { tile::<true>(kc, a_at(pc, r0), a_k, bp, c.add(r0 * ldc + j0), ldc, MR.min(m - r0), NR.min(n - j0), init) };
             }
         }
         pc += kc;
