@@ -1,22 +1,27 @@
 //! The hot operations of the model as fused, multi-threaded CPU kernels
-//! (candle custom ops): multi-head attention in row blocks on AVX-512
-//! CPUs ([`attention`]), the softmax over the last dimension (8 × 2049 ×
-//! 2049 scores per sparse-decoder block) and the GEGLU gate
-//! `a · GELU_erf(g)` over the halves of the feed-forward projection.
+//! (candle custom ops): multi-head attention in blocks of queries on
+//! AVX-512 CPUs ([`attention`]), the softmax over the last dimension, the
+//! exact GELU ([`gelu_erf`]) and the GEGLU gate `a · GELU_erf(g)` over the
+//! halves of the feed-forward projection.
 //!
 //! [`attention`] computes, per head and block of 56 queries, the scores
-//! q·kᵀ into a buffer that stays in the core's cache, their softmax in
-//! place, and the product with the values, written straight into the
-//! `(B, T, H·Dh)` output (all products by [`super::gemm`]). Divergence from
-//! the reference: the same arithmetic in another order (block sums), and
-//! the 1/√Dh scale applied to q rather than to the scores; the scores of a
-//! whole head are never stored (16.8 MB per head for 2049 tokens).
+//! transposed (k·qᵀ, one row of 56 per key, the keys packed once per head)
+//! into a buffer that stays in the core's cache, their softmax down the
+//! columns, and the product with the values reading that buffer in place,
+//! written straight into the `(B, T, H·Dh)` output (all products by
+//! [`super::gemm`]). Divergences from the reference: the same arithmetic
+//! in another order (block sums); the 1/√Dh scale applied to q rather than
+//! to the scores, and the division by the softmax's sum applied to the
+//! 64 outputs of a query rather than to its S probabilities. The scores of
+//! a whole head are never stored (16.8 MB per head for 2049 tokens).
 //!
-//! Divergence from the reference: the softmax's exponential is a polynomial
-//! (Cephes' expf scheme: 2ⁿ·p(r), |relative error| < 2e-7), written so the
-//! compiler vectorises it; candle's generic path calls libm per element and
-//! was the largest single cost of the decoder (153 ms of ~490 ms per block,
-//! `cargo bench --bench hort_model -- ops`). GELU keeps candle's own erf.
+//! The softmax's exponential is a polynomial (Cephes' expf scheme:
+//! 2ⁿ·p(r), |relative error| < 2e-7), written so the compiler vectorises
+//! it (and as AVX-512 code, the same operations per lane); candle's
+//! generic path calls libm per element and was the largest single cost of
+//! the decoder (153 ms of ~490 ms per block, `cargo bench --bench
+//! hort_model -- ops`). The GELU's erf: on AVX-512 CPUs Abramowitz &
+//! Stegun 7.1.26 (|error| ≤ 1.5e-7), elsewhere candle's own.
 
 use super::gemm::{self, PackedA, PackedB, SendPtr};
 use candle_core::{CpuStorage, CustomOp1, CustomOp3, Layout, Result, Shape, Tensor};
