@@ -34,8 +34,6 @@ const NR: usize = 32;
 const KC: usize = 256;
 /// Rows of A packed at a time (stays in L2).
 const MC: usize = MR * 24;
-/// A thread's share of column panels above which A is copied into tile order.
-const COPY_A_FROM_PANELS: usize = 4;
 /// Rows of C per unit of parallel work.
 const PART_ROWS: usize = MR * 8;
 /// Below this many multiply-adds a product runs on one thread.
@@ -354,7 +352,7 @@ unsafe fn depth_major(m: usize, b: &PackedB, a_at: impl Fn(usize, usize) -> *con
             for r0 in (0..m).step_by(MR) {
                 let init = if pc > 0 { Init::Add } else { Init::Zero };
                 // SAFETY: as the function's contract.
-                unsafe { tile::<true>(kc, a_at(pc, r0), a_k, bp, c.add(r0 * ldc + j0), ldc, MR.min(m - r0), NR.min(n - j0), init) };
+                unsafe { tile(kc, a_at(pc, r0), a_k, bp, c.add(r0 * ldc + j0), ldc, MR.min(m - r0), NR.min(n - j0), init) };
             }
         }
         pc += kc;
@@ -393,16 +391,11 @@ unsafe fn columns(m: usize, a: &[f32], lda: usize, b: &PackedB, bias: Bias<'_>, 
         while ic < m {
             let mc = MC.min(m - ic);
             let panels = mc.div_ceil(MR);
-            // A is copied into tile order when enough column panels reuse
-            // the copy; with few (att·v: 64 columns) the copy would cost as
-            // much as the products, so full tiles read A in place and only
-            // a last partial tile is copied (zero-padded).
-            let copy_all = p1 - p0 > COPY_A_FROM_PANELS;
-            let first_copied = if copy_all { 0 } else { mc / MR };
+            // A's block copied into tile order (zero-padded last tile).
             apack.clear();
-            apack.resize((panels - first_copied) * kc * MR, 0.0);
-            for r in first_copied * MR..mc {
-                let (pi, i) = (r / MR - first_copied, r % MR);
+            apack.resize(panels * kc * MR, 0.0);
+            for r in 0..mc {
+                let (pi, i) = (r / MR, r % MR);
                 let row = &a[(ic + r) * lda + pc..][..kc];
                 let dst = &mut apack[pi * kc * MR..][..kc * MR];
                 for (p, &v) in row.iter().enumerate() {
@@ -425,17 +418,8 @@ unsafe fn columns(m: usize, a: &[f32], lda: usize, b: &PackedB, bias: Bias<'_>, 
                             Bias::PerRow(v) => Init::Rows(v[r0..].as_ptr()),
                         }
                     };
-                    // SAFETY: the tile (rows × cols at r0, j0) lies inside
-                    // C; A in place (full tiles only) is read at rows
-                    // r0..r0+14 ≤ m, depths pc..pc+kc ≤ k.
-                    unsafe {
-                        let ct = c.add(r0 * ldc + j0);
-                        if pi >= first_copied {
-                            tile::<true>(kc, apack[(pi - first_copied) * kc * MR..][..kc * MR].as_ptr(), MR, bp, ct, ldc, rows, cols, init)
-                        } else {
-                            tile::<false>(kc, a[r0 * lda + pc..].as_ptr(), lda, bp, ct, ldc, rows, cols, init)
-                        }
-                    };
+                    // SAFETY: the tile (rows × cols at r0, j0) lies inside C.
+                    unsafe { tile(kc, apack[pi * kc * MR..][..kc * MR].as_ptr(), MR, bp, c.add(r0 * ldc + j0), ldc, rows, cols, init) };
                 }
             }
             ic += mc;
@@ -460,9 +444,8 @@ enum Init {
 }
 
 /// One `rows × cols` (≤ 14 × 32) tile of C over depth `kc`. A is stored
-/// depth-major (`COPIED`: value (i, p) at `a[p·lda + i]`, `lda` = 14 in
-/// tile order) or row-major in place (at `a[i·lda + p]`); all 14 rows
-/// must be readable.
+/// depth-major: value (i, p) at `a[p·a_k + i]` (`a_k` = 14 in tile
+/// order); all 14 rows must be readable.
 ///
 /// # Safety
 /// AVX-512F; `a` holds the 14 × kc values as above, `b` `kc × 32`
@@ -473,7 +456,7 @@ enum Init {
 #[target_feature(enable = "avx512f")]
 #[allow(clippy::too_many_arguments)]
 #[inline]
-unsafe fn tile<const COPIED: bool>(kc: usize, a: *const f32, lda: usize, b: &[f32], c: *mut f32, ldc: usize, rows: usize, cols: usize, init: Init) {
+unsafe fn tile(kc: usize, a: *const f32, a_k: usize, b: &[f32], c: *mut f32, ldc: usize, rows: usize, cols: usize, init: Init) {
     let m0: __mmask16 = if cols >= 16 { 0xffff } else { ((1u32 << cols) - 1) as u16 };
     let m1: __mmask16 = if cols >= 32 { 0xffff } else if cols > 16 { ((1u32 << (cols - 16)) - 1) as u16 } else { 0 };
     let mut acc = [[_mm512_setzero_ps(); 2]; MR];
@@ -499,7 +482,7 @@ unsafe fn tile<const COPIED: bool>(kc: usize, a: *const f32, lda: usize, b: &[f3
             let b0 = _mm512_load_ps(bp.add(p * NR));
             let b1 = _mm512_load_ps(bp.add(p * NR + 16));
             for (i, t) in acc.iter_mut().enumerate() {
-                let ai = _mm512_set1_ps(if COPIED { *a.add(p * lda + i) } else { *a.add(i * lda + p) });
+                let ai = _mm512_set1_ps(*a.add(p * a_k + i));
                 t[0] = _mm512_fmadd_ps(ai, b0, t[0]);
                 t[1] = _mm512_fmadd_ps(ai, b1, t[1]);
             }
