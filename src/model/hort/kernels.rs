@@ -295,6 +295,30 @@ pub fn geglu(x: &Tensor) -> Result<Tensor> {
     x.contiguous()?.apply_op1_no_bwd(&Geglu)
 }
 
+/// For each of the first `cols` columns of the `rows × ld` matrix `m`:
+/// replaces each value v by exp(v − max of its column) and writes the
+/// column's sum of them to `sums` (a softmax down the columns, before the
+/// division).
+pub(super) fn exp_shifted_columns(m: &mut [f32], ld: usize, rows: usize, cols: usize, sums: &mut [f32]) {
+    assert!(cols <= ld && sums.len() >= cols && m.len() >= rows * ld);
+    #[cfg(target_arch = "x86_64")]
+    if gemm::available() {
+        // SAFETY: AVX-512F is present.
+        unsafe { simd::exp_shifted_columns(m, ld, rows, cols, sums) };
+        return;
+    }
+    for c in 0..cols {
+        let mx = (0..rows).map(|r| m[r * ld + c]).fold(f32::NEG_INFINITY, f32::max);
+        let mut sum = 0.0;
+        for r in 0..rows {
+            let e = exp_neg(m[r * ld + c] - mx);
+            m[r * ld + c] = e;
+            sum += e;
+        }
+        sums[c] = sum;
+    }
+}
+
 #[cfg(target_arch = "x86_64")]
 mod simd {
     //! AVX-512F versions of the element-wise maths (16 lanes; masked tails).

@@ -204,6 +204,17 @@ impl Conv1x1 {
         Ok(Conv1x1 { weight: w, bias: Some(b) })
     }
 
+    /// The weight `(out, in)` row-major, the bias (zeros when absent), out, in.
+    pub(super) fn weight_and_bias(&self) -> Result<(Vec<f32>, Vec<f32>, usize, usize)> {
+        let (o, i) = self.weight.dims2()?;
+        let w = self.weight.flatten_all()?.to_vec1::<f32>()?;
+        let b = match &self.bias {
+            Some(b) => b.flatten_all()?.to_vec1::<f32>()?,
+            None => vec![0.0; o],
+        };
+        Ok((w, b, o, i))
+    }
+
     /// Applies the convolution to `(B, in, …)`; returns `(B, out, …)`.
     pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
         let dims = x.dims().to_vec();
@@ -264,6 +275,11 @@ impl BatchNormEval {
         let scale = (w * &inv)?;
         let shift = (b - (mean * &scale)?)?;
         Ok(BatchNormEval { scale: scale.reshape((c, 1))?, shift: shift.reshape((c, 1))? })
+    }
+
+    /// Per channel: the factor and the offset of `x·scale + shift`.
+    pub(super) fn scale_and_shift(&self) -> Result<(Vec<f32>, Vec<f32>)> {
+        Ok((self.scale.flatten_all()?.to_vec1::<f32>()?, self.shift.flatten_all()?.to_vec1::<f32>()?))
     }
 
     /// Normalises `(B, C, …)`.

@@ -20,6 +20,7 @@ pub mod dinov2;
 pub mod gemm;
 pub mod kernels;
 pub mod layers;
+pub mod local_attention;
 pub mod pointnet;
 pub mod preprocess;
 pub mod sampling;

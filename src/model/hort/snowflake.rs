@@ -4,6 +4,7 @@
 
 use super::config::HortConfig;
 use super::layers::{BatchNormEval, Conv1x1, MlpConv, MlpRes};
+use super::local_attention::LocalAttention;
 use super::sampling::{knn, pixel_features};
 use super::trace::Trace;
 use candle_core::{D, Result, Tensor};
@@ -26,23 +27,34 @@ struct SkipTransformer {
     attn_bn: BatchNormEval,
     attn_3: Conv1x1,
     conv_end: Conv1x1,
+    /// The same `pos_mlp`/`attn_mlp` packed for the fused kernel (AVX-512
+    /// CPUs); `None` runs the reference's tensor ops.
+    fused: Option<std::sync::Arc<LocalAttention>>,
 }
 
 impl SkipTransformer {
     fn new(f: usize, vb: VarBuilder) -> Result<Self> {
         let dim = 64;
+        let pos_0 = Conv1x1::conv2d(3, 64, vb.pp("pos_mlp.0"))?;
+        let pos_bn = BatchNormEval::new(64, vb.pp("pos_mlp.1"))?;
+        let pos_3 = Conv1x1::conv2d(64, dim, vb.pp("pos_mlp.3"))?;
+        let attn_0 = Conv1x1::conv2d(dim, 4 * dim, vb.pp("attn_mlp.0"))?;
+        let attn_bn = BatchNormEval::new(4 * dim, vb.pp("attn_mlp.1"))?;
+        let attn_3 = Conv1x1::conv2d(4 * dim, dim, vb.pp("attn_mlp.3"))?;
+        let fused = LocalAttention::new(&pos_0, &pos_bn, &pos_3, &attn_0, &attn_bn, &attn_3)?.map(std::sync::Arc::new);
         Ok(SkipTransformer {
             mlp_v: MlpRes::new(2 * f, f, f, vb.pp("mlp_v"))?,
             conv_key: Conv1x1::conv1d(f, dim, vb.pp("conv_key"))?,
             conv_query: Conv1x1::conv1d(f, dim, vb.pp("conv_query"))?,
             conv_value: Conv1x1::conv1d(f, dim, vb.pp("conv_value"))?,
-            pos_0: Conv1x1::conv2d(3, 64, vb.pp("pos_mlp.0"))?,
-            pos_bn: BatchNormEval::new(64, vb.pp("pos_mlp.1"))?,
-            pos_3: Conv1x1::conv2d(64, dim, vb.pp("pos_mlp.3"))?,
-            attn_0: Conv1x1::conv2d(dim, 4 * dim, vb.pp("attn_mlp.0"))?,
-            attn_bn: BatchNormEval::new(4 * dim, vb.pp("attn_mlp.1"))?,
-            attn_3: Conv1x1::conv2d(4 * dim, dim, vb.pp("attn_mlp.3"))?,
+            pos_0,
+            pos_bn,
+            pos_3,
+            attn_0,
+            attn_bn,
+            attn_3,
             conv_end: Conv1x1::conv1d(dim, f, vb.pp("conv_end"))?,
+            fused,
         })
     }
 
@@ -61,12 +73,30 @@ impl SkipTransformer {
         trace.put_with(&format!("dense.stage{stage}.knn_idx"), || {
             Tensor::from_vec(idx.clone(), (1, n, kk), pos.device())
         })?;
+        let agg = match &self.fused {
+            Some(f) => Self::fused_attention(f, &pts, &q, &k, &v, &idx, kk)?,
+            None => self.reference_attention(pos, &q, &k, &v, idx, kk)?,
+        };
+        self.conv_end.forward(&agg)? + identity
+    }
+
+    /// The local attention by [`LocalAttention`]: (1, d, n) in and out.
+    fn fused_attention(f: &LocalAttention, pts: &[[f32; 3]], q: &Tensor, k: &Tensor, v: &Tensor, idx: &[u32], kk: usize) -> Result<Tensor> {
+        let rows = |t: &Tensor| t.squeeze(0)?.t()?.contiguous()?.flatten_all()?.to_vec1::<f32>();
+        let agg = f.forward(pts, &rows(q)?, &rows(k)?, &rows(v)?, idx, kk)?;
+        Tensor::from_vec(agg, (1, pts.len(), f.dim()), q.device())?.transpose(1, 2)?.contiguous()
+    }
+
+    /// The local attention as the reference's tensor operations (the
+    /// portable path, and the fused kernel's reference in the tests).
+    fn reference_attention(&self, pos: &Tensor, q: &Tensor, k: &Tensor, v: &Tensor, idx: Vec<u32>, kk: usize) -> Result<Tensor> {
+        let n = pos.dim(2)?;
         let idx_t = Tensor::from_vec(idx, n * kk, pos.device())?;
         let group = |x: &Tensor| -> Result<Tensor> {
             let c = x.dim(1)?;
             x.index_select(&idx_t, 2)?.reshape((1, c, n, kk))
         };
-        let qk_rel = q.unsqueeze(3)?.broadcast_sub(&group(&k)?)?;
+        let qk_rel = q.unsqueeze(3)?.broadcast_sub(&group(k)?)?;
         let pos_rel = pos.unsqueeze(3)?.broadcast_sub(&group(pos)?)?;
         let pe = self.pos_3.forward(&self.pos_bn.forward(&self.pos_0.forward(&pos_rel)?)?.relu()?)?;
         let a = self.attn_3.forward(&self.attn_bn.forward(&self.attn_0.forward(&(qk_rel + &pe)?)?)?.relu()?)?;
@@ -74,8 +104,7 @@ impl SkipTransformer {
         // As the official code (and upstream SnowflakeNet): the value is the
         // centre point's own v_i plus the relative position encoding.
         let val = v.unsqueeze(3)?.broadcast_add(&pe)?;
-        let agg = (a * val)?.sum(D::Minus1)?;
-        self.conv_end.forward(&agg)? + identity
+        (a * val)?.sum(D::Minus1)
     }
 }
 
@@ -220,5 +249,52 @@ impl DenseDecoder {
             k_prev = Some(kc);
         }
         p.transpose(1, 2)?.contiguous()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::hort::{Checkpoint, HortConfig};
+    use candle_core::{DType, Device};
+
+    /// Deterministic values in [−0.5, 0.5).
+    fn values(n: usize, seed: u32) -> Vec<f32> {
+        (0..n).map(|i| (((i as u32).wrapping_mul(2_654_435_761).wrapping_add(seed) >> 8) as f32 / 16_777_216.0) - 0.5).collect()
+    }
+
+    #[test]
+    fn fused_local_attention_matches_the_tensor_ops() {
+        if !super::super::gemm::available() {
+            eprintln!("skipped: this CPU has no AVX-512F (only the tensor ops run)");
+            return;
+        }
+        let cfg = HortConfig::tiny();
+        let ck = Checkpoint::random(&cfg, 11).unwrap();
+        let vb = VarBuilder::from_tensors(ck.tensors.clone(), DType::F32, &Device::Cpu);
+        let f = cfg.dim_feat;
+        let st = SkipTransformer::new(f, vb.pp("pointcloud_upsampler.decoder.uppers.1.skip_transformer")).unwrap();
+        let fused = st.fused.as_ref().expect("packed on AVX-512");
+        // 203 points: not a multiple of the 16-point blocks.
+        let n = 203;
+        let dev = Device::Cpu;
+        let pos = Tensor::from_vec(values(3 * n, 1), (1, 3, n), &dev).unwrap();
+        let key = Tensor::from_vec(values(f * n, 2), (1, f, n), &dev).unwrap();
+        let query = Tensor::from_vec(values(f * n, 3), (1, f, n), &dev).unwrap();
+        let k = st.conv_key.forward(&key).unwrap();
+        let q = st.conv_query.forward(&query).unwrap();
+        let v = st.conv_value.forward(&query).unwrap();
+        let pts: Vec<[f32; 3]> = pos.squeeze(0).unwrap().t().unwrap().to_vec2::<f32>().unwrap().into_iter().map(|r| [r[0], r[1], r[2]]).collect();
+        let idx = knn(&pts, NEIGHBOURS);
+        let a = SkipTransformer::fused_attention(fused, &pts, &q, &k, &v, &idx, NEIGHBOURS).unwrap();
+        let b = st.reference_attention(&pos, &q, &k, &v, idx, NEIGHBOURS).unwrap();
+        assert_eq!(a.dims(), b.dims());
+        let (a, b) = (a.flatten_all().unwrap().to_vec1::<f32>().unwrap(), b.flatten_all().unwrap().to_vec1::<f32>().unwrap());
+        let scale = b.iter().fold(0f32, |m, x| m.max(x.abs()));
+        let err = a.iter().zip(&b).fold(0f32, |m, (x, y)| m.max((x - y).abs()));
+        assert!(scale > 0.01, "degenerate reference (max |value| {scale})");
+        // Same arithmetic in another order (folded BatchNorm, block sums):
+        // rounding-level differences only.
+        assert!(err <= 1e-5 * scale.max(1.0), "max |fused − reference| = {err} (values up to {scale})");
     }
 }
