@@ -7,10 +7,10 @@
 //! at load time, since HORT always runs at 224×224).
 
 use super::config::HortConfig;
-use super::layers::{Linear, QkvProjection, linear};
+use super::layers::{LayerNorm, Linear, QkvProjection, linear};
 use super::trace::Trace;
 use candle_core::{DType, Module, Result, Tensor};
-use candle_nn::{LayerNorm, VarBuilder, layer_norm};
+use candle_nn::VarBuilder;
 
 /// One pre-norm transformer block (`encoder.layer.{i}`).
 #[derive(Clone, Debug)]
@@ -18,12 +18,12 @@ struct Block {
     norm1: LayerNorm,
     /// `attention.attention.{query,key,value}`.
     qkv: QkvProjection,
+    /// `attention.output.dense` with `layer_scale1.lambda1` folded in.
     dense: Linear,
-    lambda1: Tensor,
     norm2: LayerNorm,
     fc1: Linear,
+    /// `mlp.fc2` with `layer_scale2.lambda1` folded in.
     fc2: Linear,
-    lambda2: Tensor,
     heads: usize,
 }
 
@@ -32,14 +32,12 @@ impl Block {
         let d = cfg.dino_hidden;
         let att = vb.pp("attention");
         Ok(Block {
-            norm1: layer_norm(d, 1e-6, vb.pp("norm1"))?,
+            norm1: LayerNorm::new(d, 1e-6, vb.pp("norm1"))?,
             qkv: QkvProjection::new(linear(d, d, att.pp("attention.query"))?, linear(d, d, att.pp("attention.key"))?, linear(d, d, att.pp("attention.value"))?, d),
-            dense: linear(d, d, att.pp("output.dense"))?,
-            lambda1: vb.get(d, "layer_scale1.lambda1")?,
-            norm2: layer_norm(d, 1e-6, vb.pp("norm2"))?,
+            dense: linear(d, d, att.pp("output.dense"))?.scale_outputs(&vb.get(d, "layer_scale1.lambda1")?)?,
+            norm2: LayerNorm::new(d, 1e-6, vb.pp("norm2"))?,
             fc1: linear(d, d * cfg.dino_mlp_ratio, vb.pp("mlp.fc1"))?,
-            fc2: linear(d * cfg.dino_mlp_ratio, d, vb.pp("mlp.fc2"))?,
-            lambda2: vb.get(d, "layer_scale2.lambda1")?,
+            fc2: linear(d * cfg.dino_mlp_ratio, d, vb.pp("mlp.fc2"))?.scale_outputs(&vb.get(d, "layer_scale2.lambda1")?)?,
             heads: cfg.dino_heads,
         })
     }
@@ -48,9 +46,11 @@ impl Block {
         let h = self.norm1.forward(x)?;
         let (q, k, v) = self.qkv.forward(&h)?;
         let a = super::layers::attention(&q, &k, &v, self.heads)?;
-        let x = (x + self.dense.forward(&a)?.broadcast_mul(&self.lambda1)?)?;
-        let h = self.fc2.forward(&super::kernels::gelu_erf(&self.fc1.forward(&self.norm2.forward(&x)?)?)?)?;
-        x + h.broadcast_mul(&self.lambda2)?
+        // x + λ₁ ⊙ dense(a), then x + λ₂ ⊙ fc2(GELU(fc1(norm2(x)))): the
+        // scales are in the layers, the residuals added by their products.
+        let x = self.dense.forward_residual(&a, x)?;
+        let h = super::kernels::gelu_erf(&self.fc1.forward(&self.norm2.forward(&x)?)?)?;
+        self.fc2.forward_residual(&h, &x)
     }
 }
 
@@ -87,7 +87,7 @@ impl Dinov2 {
             cls: e.get((1, 1, d), "cls_token")?,
             pos: interpolate_pos_embed(&table, src, cfg.grid())?,
             blocks,
-            norm: layer_norm(d, 1e-6, vb.pp("layernorm"))?,
+            norm: LayerNorm::new(d, 1e-6, vb.pp("layernorm"))?,
             patch: cfg.patch,
             grid: cfg.grid(),
         })

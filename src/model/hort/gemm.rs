@@ -143,6 +143,23 @@ impl PackedB {
         Some(PackedB { k, n: parts.iter().map(|p| p.n).sum(), data })
     }
 
+    /// Multiplies column j by `s[j]` (folds a per-output scale into a
+    /// layer's weight).
+    ///
+    /// # Panics
+    /// When `s` has fewer than n values.
+    pub fn scale_columns(&mut self, s: &[f32]) {
+        assert!(s.len() >= self.n, "{} scales for {} columns", s.len(), self.n);
+        let (k, n) = (self.k, self.n);
+        for (pi, panel) in self.floats_mut().chunks_mut((k * NR).max(1)).enumerate() {
+            for row in panel.chunks_mut(NR) {
+                for (j, v) in row.iter_mut().enumerate().take(n.saturating_sub(pi * NR)) {
+                    *v *= s[pi * NR + j];
+                }
+            }
+        }
+    }
+
     /// Depth (rows of B).
     pub fn k(&self) -> usize {
         self.k
@@ -191,11 +208,39 @@ pub fn matmul(m: usize, a: &[f32], lda: usize, b: &PackedB, bias: Bias<'_>, c: &
 /// When `a` or the bias is too short for its shape.
 #[allow(clippy::too_many_arguments)]
 pub unsafe fn matmul_to(m: usize, a: &[f32], lda: usize, b: &PackedB, bias: Bias<'_>, c: *mut f32, ldc: usize, parallel: bool) {
+    // SAFETY: the caller's promise about C.
+    unsafe { product(m, a, lda, b, bias, None, c, ldc, parallel) }
+}
+
+/// [`matmul_to`] plus a matrix added as the product's last step: `C = R +
+/// A·B + bias`, R (m × n) row-major with row stride `ldr` (a block's skip
+/// connection, added while the tile is in registers instead of in a pass
+/// of its own).
+///
+/// # Safety
+/// As [`matmul_to`]; R may not overlap C.
+///
+/// # Panics
+/// When `a`, `r` or the bias is too short for its shape.
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn matmul_residual_to(m: usize, a: &[f32], lda: usize, b: &PackedB, bias: Bias<'_>, r: &[f32], ldr: usize, c: *mut f32, ldc: usize, parallel: bool) {
+    if m == 0 || b.n == 0 {
+        return;
+    }
+    assert!(ldr >= b.n && r.len() >= (m - 1) * ldr + b.n, "R too short");
+    // SAFETY: the caller's promise about C; R was checked above.
+    unsafe { product(m, a, lda, b, bias, Some((r.as_ptr(), ldr)), c, ldc, parallel) }
+}
+
+/// The shared body of [`matmul_to`] and [`matmul_residual_to`].
+#[allow(clippy::too_many_arguments)]
+unsafe fn product(m: usize, a: &[f32], lda: usize, b: &PackedB, bias: Bias<'_>, resid: Option<(*const f32, usize)>, c: *mut f32, ldc: usize, parallel: bool) {
     let (k, n) = (b.k, b.n);
     if m == 0 || n == 0 {
         return;
     }
     assert!(a.len() >= (m - 1) * lda + k, "A too short");
+    let resid = resid.map(|(p, ld)| (SendPtr(p as *mut f32), ld));
     match bias {
         Bias::PerColumn(v) => assert!(v.len() >= n, "bias too short"),
         Bias::PerRow(v) => assert!(v.len() >= m, "bias too short"),
@@ -214,10 +259,11 @@ pub unsafe fn matmul_to(m: usize, a: &[f32], lda: usize, b: &PackedB, bias: Bias
         };
         #[cfg(target_arch = "x86_64")]
         unsafe {
-            columns(rows, &a[r0 * lda..], lda, b, bias, cp.get().add(r0 * ldc), ldc, p0, p1, apack)
+            let resid = resid.map(|(p, ld)| (p.get().add(r0 * ld) as *const f32, ld));
+            columns(rows, &a[r0 * lda..], lda, b, bias, resid, cp.get().add(r0 * ldc), ldc, p0, p1, apack)
         };
         #[cfg(not(target_arch = "x86_64"))]
-        let _ = (r0, rows, p0, p1, apack, &cp, bias);
+        let _ = (r0, rows, p0, p1, apack, &cp, bias, resid);
     };
     if threads <= 1 {
         part(0, m, 0, panels, &mut Vec::new());
@@ -352,7 +398,7 @@ unsafe fn depth_major(m: usize, b: &PackedB, a_at: impl Fn(usize, usize) -> *con
             for r0 in (0..m).step_by(MR) {
                 let init = if pc > 0 { Init::Add } else { Init::Zero };
                 // SAFETY: as the function's contract.
-                unsafe { tile(kc, a_at(pc, r0), a_k, bp, c.add(r0 * ldc + j0), ldc, MR.min(m - r0), NR.min(n - j0), init) };
+                unsafe { tile(kc, a_at(pc, r0), a_k, bp, c.add(r0 * ldc + j0), ldc, MR.min(m - r0), NR.min(n - j0), init, None) };
             }
         }
         pc += kc;
@@ -381,7 +427,7 @@ impl SendPtr {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 #[allow(clippy::too_many_arguments)]
-unsafe fn columns(m: usize, a: &[f32], lda: usize, b: &PackedB, bias: Bias<'_>, c: *mut f32, ldc: usize, p0: usize, p1: usize, apack: &mut Vec<f32>) {
+unsafe fn columns(m: usize, a: &[f32], lda: usize, b: &PackedB, bias: Bias<'_>, resid: Option<(*const f32, usize)>, c: *mut f32, ldc: usize, p0: usize, p1: usize, apack: &mut Vec<f32>) {
     let (k, n) = (b.k, b.n);
     let bf = b.floats();
     let mut pc = 0;
@@ -418,8 +464,11 @@ unsafe fn columns(m: usize, a: &[f32], lda: usize, b: &PackedB, bias: Bias<'_>, 
                             Bias::PerRow(v) => Init::Rows(v[r0..].as_ptr()),
                         }
                     };
-                    // SAFETY: the tile (rows × cols at r0, j0) lies inside C.
-                    unsafe { tile(kc, apack[pi * kc * MR..][..kc * MR].as_ptr(), MR, bp, c.add(r0 * ldc + j0), ldc, rows, cols, init) };
+                    // The residual joins at the last depth block.
+                    let fin = if pc + kc >= k { resid.map(|(p, ld)| (unsafe { p.add(r0 * ld + j0) }, ld)) } else { None };
+                    // SAFETY: the tile (rows × cols at r0, j0) lies inside C
+                    // (and inside R).
+                    unsafe { tile(kc, apack[pi * kc * MR..][..kc * MR].as_ptr(), MR, bp, c.add(r0 * ldc + j0), ldc, rows, cols, init, fin) };
                 }
             }
             ic += mc;
@@ -451,12 +500,12 @@ enum Init {
 /// AVX-512F; `a` holds the 14 × kc values as above, `b` `kc × 32`
 /// (64-byte aligned rows); `c` points at a tile with `rows` rows of `cols`
 /// writable floats, row stride `ldc`; the bias pointers hold `cols` /
-/// `rows` values.
+/// `rows` values; `fin` (a matrix added at the store) is a tile like C's.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 #[allow(clippy::too_many_arguments)]
 #[inline]
-unsafe fn tile(kc: usize, a: *const f32, a_k: usize, b: &[f32], c: *mut f32, ldc: usize, rows: usize, cols: usize, init: Init) {
+unsafe fn tile(kc: usize, a: *const f32, a_k: usize, b: &[f32], c: *mut f32, ldc: usize, rows: usize, cols: usize, init: Init, fin: Option<(*const f32, usize)>) {
     let m0: __mmask16 = if cols >= 16 { 0xffff } else { ((1u32 << cols) - 1) as u16 };
     let m1: __mmask16 = if cols >= 32 { 0xffff } else if cols > 16 { ((1u32 << (cols - 16)) - 1) as u16 } else { 0 };
     let mut acc = [[_mm512_setzero_ps(); 2]; MR];
@@ -494,6 +543,11 @@ unsafe fn tile(kc: usize, a: *const f32, a_k: usize, b: &[f32], c: *mut f32, ldc
             if add {
                 v0 = _mm512_add_ps(_mm512_maskz_loadu_ps(m0, ci), v0);
                 v1 = _mm512_add_ps(_mm512_maskz_loadu_ps(m1, ci.add(16)), v1);
+            }
+            if let Some((r, ldr)) = fin {
+                let ri = r.add(i * ldr);
+                v0 = _mm512_add_ps(_mm512_maskz_loadu_ps(m0, ri), v0);
+                v1 = _mm512_add_ps(_mm512_maskz_loadu_ps(m1, ri.add(16)), v1);
             }
             _mm512_mask_storeu_ps(ci, m0, v0);
             _mm512_mask_storeu_ps(ci.add(16), m1, v1);
@@ -535,8 +589,9 @@ mod tests {
             return;
         }
         // Shapes around the tile (14 × 32), block (336 rows, depth 256) and
-        // thread-split boundaries, with padded strides.
-        for &(m, k, n) in &[(1, 1, 1), (13, 7, 31), (14, 32, 32), (15, 257, 33), (337, 300, 70), (40, 513, 96), (3, 0, 5), (700, 64, 200)] {
+        // thread-split boundaries (1000 rows: blocks of rows per thread),
+        // with padded strides.
+        for &(m, k, n) in &[(1, 1, 1), (13, 7, 31), (14, 32, 32), (15, 257, 33), (337, 300, 70), (40, 513, 96), (3, 0, 5), (700, 64, 200), (1000, 40, 50)] {
             let (lda, ldc) = (k + 3, n + 5);
             let a = values(m * lda, 1);
             let w = values(n * (k + 2), 2);
@@ -559,6 +614,18 @@ mod tests {
                         for j in 0..n {
                             let (g, e) = (c[i * ldc + j] as f64, want[i * n + j]);
                             assert!((g - e).abs() <= 1e-5 * (1.0 + k as f64).sqrt(), "{m}×{k}×{n} at ({i}, {j}): {g} vs {e}");
+                        }
+                    }
+                    // The same plus a residual R (row stride n + 2).
+                    let ldr = n + 2;
+                    let r = values((m - 1) * ldr + n, 6);
+                    let mut c = vec![f32::NAN; (m - 1) * ldc + n];
+                    // SAFETY: C holds m rows of stride ldc ≥ n.
+                    unsafe { matmul_residual_to(m, &a, lda, b, bias, &r, ldr, c.as_mut_ptr(), ldc, parallel) };
+                    for i in 0..m {
+                        for j in 0..n {
+                            let (g, e) = (c[i * ldc + j] as f64, want[i * n + j] + r[i * ldr + j] as f64);
+                            assert!((g - e).abs() <= 1e-5 * (1.0 + k as f64).sqrt(), "residual, {m}×{k}×{n} at ({i}, {j}): {g} vs {e}");
                         }
                     }
                 }

@@ -52,6 +52,47 @@ impl Linear {
 }
 
 impl Linear {
+    /// `residual + x·Wᵀ + b`: on AVX-512 CPUs the residual (a block's skip
+    /// connection, the shape of the output) is added as the product's last
+    /// step, while each tile is in registers, instead of by a pass of its
+    /// own (same sums, the same value).
+    pub fn forward_residual(&self, x: &Tensor, residual: &Tensor) -> Result<Tensor> {
+        match &self.imp {
+            LinearImpl::Packed { weight, bias } => {
+                let op = LinearOp { weight, bias: bias.as_ref().map(|b| b.as_slice()) };
+                x.contiguous()?.apply_op2_no_bwd(&residual.contiguous()?, &op)
+            }
+            LinearImpl::Candle(l) => residual + l.forward(x)?,
+        }
+    }
+
+    /// The layer with output j scaled by `s[j]` (weight row and bias):
+    /// DINOv2's LayerScale `λ ⊙ (x·Wᵀ + b)` folded into the layer.
+    /// Divergence from the reference: `x·(λ⊙W)ᵀ + λ⊙b` rounds differently
+    /// (by about one unit in the last place), one pass less.
+    pub fn scale_outputs(self, s: &Tensor) -> Result<Linear> {
+        let sv = s.flatten_all()?.to_vec1::<f32>()?;
+        match self.imp {
+            LinearImpl::Packed { mut weight, bias } => {
+                if sv.len() != weight.n() {
+                    candle_core::bail!("LayerScale of {} values for a layer of {} outputs", sv.len(), weight.n());
+                }
+                match Arc::get_mut(&mut weight) {
+                    Some(w) => w.scale_columns(&sv),
+                    None => candle_core::bail!("scale_outputs on a shared layer"),
+                }
+                let bias = bias.map(|b| Arc::new(b.iter().zip(&sv).map(|(b, s)| b * s).collect()));
+                Ok(Linear { imp: LinearImpl::Packed { weight, bias } })
+            }
+            LinearImpl::Candle(l) => {
+                let col = s.reshape((sv.len(), 1))?;
+                let w = l.weight().broadcast_mul(&col)?;
+                let b = l.bias().map(|b| b * s).transpose()?;
+                Ok(Linear { imp: LinearImpl::Candle(candle_nn::Linear::new(w, b)) })
+            }
+        }
+    }
+
     /// One layer computing several layers of the same input side by side
     /// (output columns in the order given), or `None` when they are not all
     /// packed (no AVX-512) or not of compatible shapes. A divergence from
@@ -168,12 +209,102 @@ impl CustomOp1 for LinearOp<'_> {
     }
 }
 
+impl candle_core::CustomOp2 for LinearOp<'_> {
+    fn name(&self) -> &'static str {
+        "hort-linear-residual"
+    }
+
+    fn cpu_fwd(&self, s: &CpuStorage, l: &Layout, rs: &CpuStorage, rl: &Layout) -> Result<(CpuStorage, Shape)> {
+        let x = contiguous_f32(s, l, "hort-linear-residual")?;
+        let r = contiguous_f32(rs, rl, "hort-linear-residual")?;
+        let (k, n) = (self.weight.k(), self.weight.n());
+        let mut dims = l.dims().to_vec();
+        if dims.last() != Some(&k) {
+            candle_core::bail!("{}: input {:?} for a {k} → {n} layer", "hort-linear-residual", l.shape());
+        }
+        if let Some(last) = dims.last_mut() {
+            *last = n;
+        }
+        if rl.dims() != dims.as_slice() {
+            candle_core::bail!("{}: residual {:?} for an output {dims:?}", "hort-linear-residual", rl.shape());
+        }
+        let m = x.len() / k.max(1);
+        let bias = self.bias.map_or(Bias::None, Bias::PerColumn);
+        // SAFETY: C is the whole m × n buffer (ldc = n), written in full;
+        // R is a separate buffer of the same shape.
+        let out = gemm::output_buffer(m * n, |c| unsafe { gemm::matmul_residual_to(m, x, k, self.weight, bias, r, n, c, n, true) });
+        Ok((CpuStorage::F32(out), Shape::from(dims)))
+    }
+}
+
 impl Module for Linear {
     fn forward(&self, x: &Tensor) -> Result<Tensor> {
         match &self.imp {
             LinearImpl::Packed { weight, bias } => x.contiguous()?.apply_op1_no_bwd(&LinearOp { weight, bias: bias.as_ref().map(|b| b.as_slice()) }),
             LinearImpl::Candle(l) => l.forward(x),
         }
+    }
+}
+
+/// `torch.nn.LayerNorm` over the last dimension (`weight`, `bias`, eps as
+/// the block's): rows normalised in parallel, mean and variance summed in
+/// f64 (two passes), the output in f32. candle's own runs on one thread.
+#[derive(Clone, Debug)]
+pub struct LayerNorm {
+    weight: Arc<Vec<f32>>,
+    bias: Arc<Vec<f32>>,
+    eps: f64,
+}
+
+/// Rows per unit of parallel work of [`LayerNorm`].
+const NORM_ROWS: usize = 16;
+
+impl LayerNorm {
+    /// A `LayerNorm(d, eps)` at `vb`.
+    pub fn new(d: usize, eps: f64, vb: VarBuilder) -> Result<Self> {
+        let weight = vb.get(d, "weight")?.to_vec1::<f32>()?;
+        let bias = vb.get(d, "bias")?.to_vec1::<f32>()?;
+        Ok(LayerNorm { weight: Arc::new(weight), bias: Arc::new(bias), eps })
+    }
+}
+
+impl CustomOp1 for LayerNorm {
+    fn name(&self) -> &'static str {
+        "hort-layer-norm"
+    }
+
+    fn cpu_fwd(&self, s: &CpuStorage, l: &Layout) -> Result<(CpuStorage, Shape)> {
+        use rayon::prelude::*;
+        let x = contiguous_f32(s, l, self.name())?;
+        let d = self.weight.len();
+        if l.dims().last() != Some(&d) || d == 0 {
+            candle_core::bail!("{}: input {:?} for a norm of {d}", self.name(), l.shape());
+        }
+        let (w, b) = (self.weight.as_slice(), self.bias.as_slice());
+        let mut out: Vec<std::mem::MaybeUninit<f32>> = Vec::with_capacity(x.len());
+        // SAFETY: MaybeUninit needs no initialisation; every element is
+        // written below (the rows cover the buffer).
+        unsafe { out.set_len(x.len()) };
+        out.par_chunks_mut(d * NORM_ROWS).zip(x.par_chunks(d * NORM_ROWS)).for_each(|(o, xr)| {
+            for (o, r) in o.chunks_mut(d).zip(xr.chunks(d)) {
+                let mean = r.iter().map(|&v| v as f64).sum::<f64>() / d as f64;
+                let var = r.iter().map(|&v| (v as f64 - mean) * (v as f64 - mean)).sum::<f64>() / d as f64;
+                let (mean, rstd) = (mean as f32, (1.0 / (var + self.eps).sqrt()) as f32);
+                for (((o, &v), &wi), &bi) in o.iter_mut().zip(r).zip(w).zip(b) {
+                    o.write((v - mean) * rstd * wi + bi);
+                }
+            }
+        });
+        let mut out = std::mem::ManuallyDrop::new(out);
+        // SAFETY: all elements written; same allocation, length and capacity.
+        let out = unsafe { Vec::from_raw_parts(out.as_mut_ptr() as *mut f32, out.len(), out.capacity()) };
+        Ok((CpuStorage::F32(out), l.shape().clone()))
+    }
+}
+
+impl Module for LayerNorm {
+    fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        x.contiguous()?.apply_op1_no_bwd(self)
     }
 }
 

@@ -4,9 +4,9 @@
 //! token of the DINOv2 width.
 
 use super::config::HortConfig;
-use super::layers::{Linear, linear};
+use super::layers::{LayerNorm, Linear, linear};
 use candle_core::{D, Module, Result, Tensor};
-use candle_nn::{LayerNorm, VarBuilder, layer_norm};
+use candle_nn::VarBuilder;
 
 /// MANO vertices per hand.
 pub const HAND_VERTS: usize = 778;
@@ -47,13 +47,13 @@ impl PointNet {
         let mlp = WIDTHS
             .windows(2)
             .enumerate()
-            .map(|(i, w)| Ok((linear(w[0], w[1], m.pp(3 * i))?, layer_norm(w[1], 1e-5, m.pp(3 * i + 1))?)))
+            .map(|(i, w)| Ok((linear(w[0], w[1], m.pp(3 * i))?, LayerNorm::new(w[1], 1e-5, m.pp(3 * i + 1))?)))
             .collect::<Result<Vec<_>>>()?;
         let f = vb.pp("final_projection");
         Ok(PointNet {
             mlp,
             proj: linear(512, cfg.dino_hidden, f.pp(0))?,
-            proj_norm: layer_norm(cfg.dino_hidden, 1e-5, f.pp(1))?,
+            proj_norm: LayerNorm::new(cfg.dino_hidden, 1e-5, f.pp(1))?,
         })
     }
 

@@ -24,6 +24,12 @@ impl Trace {
         Trace { enabled: true, tensors: BTreeMap::new() }
     }
 
+    /// Whether this trace records (a forward may then take the unfused
+    /// path that has the named intermediates).
+    pub fn enabled(&self) -> bool {
+        self.enabled
+    }
+
     /// Records `t` under `name` when enabled.
     pub fn put(&mut self, name: &str, t: &Tensor) {
         if self.enabled {

@@ -4,10 +4,10 @@
 //! → GEGLU feed-forward, `proj_out`, and the residual to the query table.
 
 use super::config::HortConfig;
-use super::layers::{Linear, QkvProjection, attention, linear, linear_no_bias};
+use super::layers::{LayerNorm, Linear, QkvProjection, attention, linear, linear_no_bias};
 use super::trace::Trace;
 use candle_core::{Module, Result, Tensor};
-use candle_nn::{GroupNorm, LayerNorm, VarBuilder, group_norm, layer_norm};
+use candle_nn::{GroupNorm, VarBuilder, group_norm};
 
 /// diffusers `Attention` without biases on q/k/v, with `to_out.0`.
 #[derive(Clone, Debug)]
@@ -30,9 +30,9 @@ impl Attn {
         })
     }
 
-    fn forward(&self, x: &Tensor, ctx: &Tensor) -> Result<Tensor> {
-        let a = attention(&self.to_q.forward(x)?, &self.to_k.forward(ctx)?, &self.to_v.forward(ctx)?, self.heads)?;
-        self.to_out.forward(&a)
+    /// The attention before `to_out`.
+    fn attend(&self, x: &Tensor, ctx: &Tensor) -> Result<Tensor> {
+        attention(&self.to_q.forward(x)?, &self.to_k.forward(ctx)?, &self.to_v.forward(ctx)?, self.heads)
     }
 }
 
@@ -51,9 +51,10 @@ impl SelfAttn {
         Ok(SelfAttn { qkv: QkvProjection::new(q, k, v, inner), to_out: linear(inner, width, vb.pp("to_out.0"))?, heads })
     }
 
-    fn forward(&self, x: &Tensor) -> Result<Tensor> {
+    /// The attention before `to_out`.
+    fn attend(&self, x: &Tensor) -> Result<Tensor> {
         let (q, k, v) = self.qkv.forward(x)?;
-        self.to_out.forward(&attention(&q, &k, &v, self.heads)?)
+        attention(&q, &k, &v, self.heads)
     }
 }
 
@@ -73,32 +74,39 @@ impl Block {
     fn new(cfg: &HortConfig, vb: VarBuilder) -> Result<Self> {
         let (w, inner) = (cfg.width, cfg.heads * cfg.head_dim);
         Ok(Block {
-            norm1: layer_norm(w, 1e-5, vb.pp("norm1"))?,
+            norm1: LayerNorm::new(w, 1e-5, vb.pp("norm1"))?,
             attn1: SelfAttn::new(w, inner, cfg.heads, vb.pp("attn1"))?,
-            norm2: layer_norm(w, 1e-5, vb.pp("norm2"))?,
+            norm2: LayerNorm::new(w, 1e-5, vb.pp("norm2"))?,
             attn2: Attn::new(w, cfg.dino_hidden, inner, cfg.heads, vb.pp("attn2"))?,
-            norm3: layer_norm(w, 1e-5, vb.pp("norm3"))?,
+            norm3: LayerNorm::new(w, 1e-5, vb.pp("norm3"))?,
             ff_proj: linear(w, 8 * w, vb.pp("ff.net.0.proj"))?,
             ff_out: linear(4 * w, w, vb.pp("ff.net.2"))?,
         })
     }
 
     fn forward(&self, x: &Tensor, ctx: &Tensor, trace: &mut Trace, first: bool) -> Result<Tensor> {
-        let n1 = self.norm1.forward(x)?;
-        let a1 = self.attn1.forward(&n1)?;
-        let x = (x + &a1)?;
-        let a2 = self.attn2.forward(&self.norm2.forward(&x)?, ctx)?;
-        let x = (x + &a2)?;
+        let a1 = self.attn1.attend(&self.norm1.forward(x)?)?;
+        let x = add_projected(&self.attn1.to_out, &a1, x, trace, first.then_some("sparse.block0.attn1_out"))?;
+        let a2 = self.attn2.attend(&self.norm2.forward(&x)?, ctx)?;
+        let x = add_projected(&self.attn2.to_out, &a2, &x, trace, first.then_some("sparse.block0.attn2_out"))?;
         // GEGLU: the projection's first half is the value, the second the gate.
         let h = self.ff_proj.forward(&self.norm3.forward(&x)?)?;
         let g = super::kernels::geglu(&h)?;
-        let f = self.ff_out.forward(&g)?;
-        if first {
-            trace.put("sparse.block0.attn1_out", &a1);
-            trace.put("sparse.block0.attn2_out", &a2);
-            trace.put("sparse.block0.ff_out", &f);
+        add_projected(&self.ff_out, &g, &x, trace, first.then_some("sparse.block0.ff_out"))
+    }
+}
+
+/// `residual + layer(a)`; the residual is added by the layer's product
+/// ([`Linear::forward_residual`]) unless `layer(a)` is to be recorded under
+/// `name` (tracing the first block; the same value either way).
+fn add_projected(layer: &Linear, a: &Tensor, residual: &Tensor, trace: &mut Trace, name: Option<&str>) -> Result<Tensor> {
+    match name {
+        Some(name) if trace.enabled() => {
+            let o = layer.forward(a)?;
+            trace.put(name, &o);
+            residual + o
         }
-        x + f
+        _ => layer.forward_residual(a, residual),
     }
 }
 
