@@ -321,11 +321,8 @@ impl PackedA {
         }
         assert!(m == 0 || a.len() >= (m - 1) * lda + k, "A too short for {m} × {k} with stride {lda}");
         let mut data = vec![0f32; m.div_ceil(MR) * k * MR];
-        for r in 0..m {
-            let (pi, i) = (r / MR, r % MR);
-            for (p, &v) in a[r * lda..][..k].iter().enumerate() {
-                data[pi * k * MR + p * MR + i] = v;
-            }
+        for pi in 0..m.div_ceil(MR) {
+            pack_panel(&a[pi * MR * lda..], lda, MR.min(m - pi * MR), k, &mut data[pi * k * MR..][..k * MR]);
         }
         Some(PackedA { m, k, data })
     }
@@ -438,15 +435,11 @@ unsafe fn columns(m: usize, a: &[f32], lda: usize, b: &PackedB, bias: Bias<'_>, 
             let mc = MC.min(m - ic);
             let panels = mc.div_ceil(MR);
             // A's block copied into tile order (zero-padded last tile).
-            apack.clear();
-            apack.resize(panels * kc * MR, 0.0);
-            for r in 0..mc {
-                let (pi, i) = (r / MR, r % MR);
-                let row = &a[(ic + r) * lda + pc..][..kc];
-                let dst = &mut apack[pi * kc * MR..][..kc * MR];
-                for (p, &v) in row.iter().enumerate() {
-                    dst[p * MR + i] = v;
-                }
+            if apack.len() < panels * kc * MR {
+                apack.resize(panels * kc * MR, 0.0);
+            }
+            for pi in 0..panels {
+                pack_panel(&a[(ic + pi * MR) * lda + pc..], lda, MR.min(mc - pi * MR), kc, &mut apack[pi * kc * MR..][..kc * MR]);
             }
             for jp in p0..p1 {
                 let j0 = jp * NR;
@@ -476,6 +469,32 @@ unsafe fn columns(m: usize, a: &[f32], lda: usize, b: &PackedB, bias: Bias<'_>, 
         pc += kc;
         if pc >= k {
             break;
+        }
+    }
+}
+
+/// `rows` (≤ 14) rows of `kc` values of A (row stride `lda`) into one
+/// panel in tile order, `dst[p·14 + i]`, rows past `rows` as zeros. Written
+/// depth by depth, so the stores run in order (row by row they jump a cache
+/// line per value; `-- ops`, FF out 2048→512: 14.6 ms vs 15.3–15.9 ms).
+fn pack_panel(a: &[f32], lda: usize, rows: usize, kc: usize, dst: &mut [f32]) {
+    assert!(rows <= MR && dst.len() >= kc * MR && (rows == 0 || a.len() >= (rows - 1) * lda + kc));
+    let mut src: [&[f32]; MR] = [&[]; MR];
+    for (i, s) in src.iter_mut().enumerate().take(rows) {
+        *s = &a[i * lda..][..kc];
+    }
+    if rows == MR {
+        for (p, d) in dst.chunks_exact_mut(MR).take(kc).enumerate() {
+            for i in 0..MR {
+                // SAFETY: p < kc = src[i].len() (checked above).
+                d[i] = unsafe { *src[i].get_unchecked(p) };
+            }
+        }
+    } else {
+        for (p, d) in dst.chunks_exact_mut(MR).take(kc).enumerate() {
+            for i in 0..MR {
+                d[i] = if i < rows { src[i][p] } else { 0.0 };
+            }
         }
     }
 }
