@@ -17,7 +17,7 @@
 //!
 //! The softmax's exponential is a polynomial (Cephes' expf scheme:
 //! 2ⁿ·p(r), |relative error| < 2e-7), written so the compiler vectorises
-//! it (and as AVX-512 code, the same operations per lane); candle's
+//! it (and as AVX-512 code, the same scheme with fused multiply-adds); candle's
 //! generic path calls libm per element and was the largest single cost of
 //! the decoder (153 ms of ~490 ms per block, `cargo bench --bench
 //! hort_model -- ops`). The GELU's erf: on AVX-512 CPUs Abramowitz &
@@ -324,21 +324,23 @@ mod simd {
     //! AVX-512F versions of the element-wise maths (16 lanes; masked tails).
     use std::arch::x86_64::*;
 
-    /// [`super::exp_neg`] on 16 lanes, the same operations in the same order.
+    /// [`super::exp_neg`] on 16 lanes with fused multiply-adds and
+    /// `scalef` for the 2ⁿ factor (14 instructions instead of 26): the same
+    /// scheme and coefficients, rounded differently (within a few units in
+    /// the last place of the scalar version; test).
     #[target_feature(enable = "avx512f")]
     #[inline]
     fn exp_neg16(x: __m512) -> __m512 {
         let c = _mm512_set1_ps;
         let x = _mm512_max_ps(x, c(-87.0));
-        let n = _mm512_sub_ps(_mm512_add_ps(_mm512_mul_ps(x, c(std::f32::consts::LOG2_E)), c(12_582_912.0)), c(12_582_912.0));
-        let r = _mm512_sub_ps(_mm512_sub_ps(x, _mm512_mul_ps(n, c(0.693_359_4))), _mm512_mul_ps(n, c(-2.121_944_4e-4)));
+        let n = _mm512_sub_ps(_mm512_fmadd_ps(x, c(std::f32::consts::LOG2_E), c(12_582_912.0)), c(12_582_912.0));
+        let r = _mm512_fnmadd_ps(n, c(-2.121_944_4e-4), _mm512_fnmadd_ps(n, c(0.693_359_4), x));
         let mut p = c(1.987_569_1e-4);
         for k in [1.398_199_9e-3, 8.333_452e-3, 4.166_579_6e-2, 1.666_666_5e-1, 0.5] {
-            p = _mm512_add_ps(_mm512_mul_ps(p, r), c(k));
+            p = _mm512_fmadd_ps(p, r, c(k));
         }
-        let e = _mm512_add_ps(_mm512_add_ps(_mm512_mul_ps(_mm512_mul_ps(p, r), r), r), c(1.0));
-        let two_n = _mm512_castsi512_ps(_mm512_slli_epi32::<23>(_mm512_add_epi32(_mm512_cvtps_epi32(n), _mm512_set1_epi32(127))));
-        _mm512_mul_ps(e, two_n)
+        let e = _mm512_add_ps(_mm512_fmadd_ps(p, _mm512_mul_ps(r, r), r), c(1.0));
+        _mm512_scalef_ps(e, n)
     }
 
     /// Replaces each value v of `row` by exp(v − max(row)); returns their sum.
@@ -463,17 +465,21 @@ mod tests {
         }
         #[cfg(target_arch = "x86_64")]
         {
-            // exp: the same operations lane by lane, so the same bits.
-            let row: Vec<f32> = (0..37).map(|i| (i as f32 * 0.731).sin() * 30.0).collect();
-            let m = row.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+            // exp: the scalar scheme with fused multiply-adds, as accurate
+            // (relative error < 2e-7 on the whole softmax range, as the
+            // scalar test) and within 2e-7 of the scalar version.
+            let row: Vec<f32> = (0..200_001).map(|i| -(i as f32) * 87.0 / 200_000.0).collect();
             let mut v = row.clone();
             // SAFETY: AVX-512F is present.
             let sum = unsafe { simd::exp_shifted(&mut v) };
             for (g, &x) in v.iter().zip(&row) {
-                assert_eq!(g.to_bits(), exp_neg(x - m).to_bits());
+                let want = (x as f64).exp();
+                assert!(((*g as f64 - want) / want).abs() < 2e-7, "exp({x}) = {g}, want {want}");
+                let s = exp_neg(x) as f64;
+                assert!(((*g as f64 - s) / s).abs() < 2e-7, "exp({x}) = {g}, scalar {s}");
             }
-            let want: f32 = v.iter().sum();
-            assert!((sum - want).abs() <= 1e-6 * want, "{sum} vs {want}");
+            let want: f64 = v.iter().map(|&e| e as f64).sum();
+            assert!((sum as f64 - want).abs() <= 1e-5 * want, "{sum} vs {want}");
             // GELU: within the erf approximation's 1.5e-7 (plus f32 rounding).
             let g: Vec<f32> = (0..4001).map(|i| (i as f32 - 2000.0) / 250.0).collect();
             let mut out = vec![0f32; g.len()];
