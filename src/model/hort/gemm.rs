@@ -28,6 +28,8 @@ use std::arch::x86_64::*;
 
 /// Rows of the register tile.
 const MR: usize = 14;
+/// [`MR`] for the attention's buffers.
+pub(super) const TILE_ROWS: usize = MR;
 /// Columns of the register tile (two vectors of 16).
 const NR: usize = 32;
 /// Depth of one block of the sum (B's panel block stays in L1).

@@ -4,8 +4,8 @@
 //! exact GELU ([`gelu_erf`]) and the GEGLU gate `a · GELU_erf(g)` over the
 //! halves of the feed-forward projection.
 //!
-//! [`attention`] computes, per head and block of 56 queries, the scores
-//! transposed (k·qᵀ, one row of 56 per key, the keys packed once per head)
+//! [`attention`] computes, per head and block of 64 queries, the scores
+//! transposed (k·qᵀ, one row of 64 (+6 unused) per key, the keys packed once per head)
 //! into a buffer that stays in the core's cache, their softmax down the
 //! columns, and the product with the values reading that buffer in place,
 //! written straight into the `(B, T, H·Dh)` output (all products by
@@ -160,9 +160,15 @@ impl CustomOp1 for Geglu {
     }
 }
 
-/// Queries per block of the fused attention: 4 register tiles of rows;
-/// 56 × 2049 scores (459 KB) stay in the core's L2 cache.
-const ATTENTION_ROWS: usize = 56;
+/// Queries per block of the fused attention: two whole 32-column panels
+/// of the scores product (56, four 14-row tiles of the value product,
+/// wasted 8 of 64 columns in the scores; 64 measured 42.7–61.1 vs
+/// 53.0–62.8 ms for the self-attention in `-- ops`); 70 × 2049 scores
+/// (574 KB) stay in the core's L2 cache.
+const ATTENTION_ROWS: usize = 64;
+/// Row length of the transposed scores: whole register tiles of queries
+/// for the value product (which reads, and discards, rows up to there).
+const SCORES_LD: usize = ATTENTION_ROWS.div_ceil(gemm::TILE_ROWS) * gemm::TILE_ROWS;
 
 struct Attention {
     heads: usize,
@@ -209,12 +215,12 @@ impl CustomOp3 for Attention {
                 let rows = ATTENTION_ROWS.min(t - r0);
                 let (ka, vp) = &packed[bh];
                 let at = (bi * t + r0) * hd + hi * dh;
-                // The scores transposed, one row of 56 queries per key (k·qᵀ):
+                // The scores transposed, one row of 64 queries per key (k·qᵀ):
                 // the layout the value product reads as its left-hand side
                 // without a copy.
                 let qb = PackedB::new_transposed(&qs[at..], hd, rows, dh).expect("AVX-512F was detected");
-                scores.resize(s * ATTENTION_ROWS, 0.0);
-                gemm::matmul_packed(ka, &qb, scores, ATTENTION_ROWS);
+                scores.resize(s * SCORES_LD, 0.0);
+                gemm::matmul_packed(ka, &qb, scores, SCORES_LD);
                 // The softmax's exponentials per query (down the columns); its
                 // division by the sum is applied to the query's 64 outputs
                 // instead of to its S probabilities (the same value up to
@@ -223,17 +229,17 @@ impl CustomOp3 for Attention {
                 // SAFETY: AVX-512F is present (a PackedB exists only then).
                 #[cfg(target_arch = "x86_64")]
                 unsafe {
-                    simd::exp_shifted_columns(scores, ATTENTION_ROWS, s, rows, &mut inv)
+                    simd::exp_shifted_columns(scores, SCORES_LD, s, rows, &mut inv)
                 };
                 for v in inv.iter_mut() {
                     *v = 1.0 / *v;
                 }
                 // SAFETY: this task alone touches rows r0..r0+rows, columns
                 // hi·dh..(hi+1)·dh of `out` (row stride hd), all inside it;
-                // `scores` holds s rows of 56.
+                // `scores` holds s rows of SCORES_LD.
                 unsafe {
                     let o = optr.get().add(at);
-                    gemm::matmul_transposed_a_to(rows, scores, ATTENTION_ROWS, vp, o, hd);
+                    gemm::matmul_transposed_a_to(rows, scores, SCORES_LD, vp, o, hd);
                     for (i, &iv) in inv.iter().enumerate().take(rows) {
                         for j in 0..dh {
                             *o.add(i * hd + j) *= iv;
@@ -500,8 +506,8 @@ mod tests {
         }
         let dev = Device::Cpu;
         let vals = |n: usize, seed: usize| -> Vec<f32> { (0..n).map(|i| (((i * 7919 + seed * 104_729) % 2003) as f32 / 2003.0 - 0.5) * 4.0).collect() };
-        // Two samples, 3 heads of 8; T crosses a 56-row block, S a 32-column panel.
-        let (b, t, s, h, dh) = (2, 61, 37, 3, 8);
+        // Two samples, 3 heads of 8; T crosses a 64-row block, S a 32-column panel.
+        let (b, t, s, h, dh) = (2, 71, 37, 3, 8);
         let q = Tensor::from_vec(vals(b * t * h * dh, 1), (b, t, h * dh), &dev).unwrap();
         let k = Tensor::from_vec(vals(b * s * h * dh, 2), (b, s, h * dh), &dev).unwrap();
         let v = Tensor::from_vec(vals(b * s * h * dh, 3), (b, s, h * dh), &dev).unwrap();
