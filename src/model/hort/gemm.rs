@@ -38,6 +38,8 @@ const KC: usize = 256;
 const MC: usize = MR * 24;
 /// Rows of C per unit of parallel work.
 const PART_ROWS: usize = MR * 8;
+/// Column panels per unit of parallel work when A is short (shared).
+const SHARED_PANELS: usize = 4;
 /// Below this many multiply-adds a product runs on one thread.
 const PARALLEL_FROM: usize = 1 << 18;
 
@@ -283,12 +285,26 @@ unsafe fn product(m: usize, a: &[f32], lda: usize, b: &PackedB, bias: Bias<'_>, 
             part(r0, PART_ROWS.min(m - r0), 0, panels, apack);
         });
     } else {
-        // A short A (the image encoder's 257 rows): each thread all rows of
-        // an equal share of the columns (finer shares repack A and were
-        // slower).
-        let per = panels.div_ceil(threads);
-        (0..panels.div_ceil(per)).into_par_iter().with_max_len(1).for_each_init(Vec::new, |apack, t| {
-            part(0, m, t * per, ((t + 1) * per).min(panels), apack);
+        // A short A (the image encoder's 257 rows): A packed once, in
+        // parallel by tiles of rows, shared by the threads, which take
+        // chunks of SHARED_PANELS column panels one at a time (a thread
+        // slowed by other work on the machine takes fewer).
+        let tiles = m.div_ceil(MR);
+        let mut pa = vec![0f32; tiles * k * MR];
+        pa.par_chunks_mut((k * MR).max(1)).enumerate().for_each(|(pi, dst)| pack_panel(&a[pi * MR * lda..], lda, MR.min(m - pi * MR), k, dst));
+        let pa = &pa;
+        (0..panels.div_ceil(SHARED_PANELS)).into_par_iter().with_max_len(1).for_each(|t| {
+            let range = t * SHARED_PANELS..((t + 1) * SHARED_PANELS).min(panels);
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: AVX-512F (a PackedB exists); tile r0's panel of A
+            // starts at (r0/14)·k·14 and holds k depths of 14 rows; this
+            // task alone writes these column panels of C.
+            unsafe {
+                let resid = resid.map(|(p, ld)| (p.get() as *const f32, ld));
+                depth_major(m, b, |pc, r0| pa.get((r0 / MR) * k * MR + pc * MR..).map_or(pa.as_ptr(), |s| s.as_ptr()), MR, bias, resid, cp.get(), ldc, range)
+            };
+            #[cfg(not(target_arch = "x86_64"))]
+            let _ = (range, pa);
         });
     }
 }
@@ -346,7 +362,7 @@ pub fn matmul_packed(a: &PackedA, b: &PackedB, c: &mut [f32], ldc: usize) {
     // values from `data[pi·k·14]`, depth p at +p·14; C was checked above.
     #[cfg(target_arch = "x86_64")]
     unsafe {
-        depth_major(m, b, |pc, r0| a.data.get((r0 / MR) * k * MR + pc * MR..).map_or(a.data.as_ptr(), |s| s.as_ptr()), MR, c.as_mut_ptr(), ldc)
+        depth_major(m, b, |pc, r0| a.data.get((r0 / MR) * k * MR + pc * MR..).map_or(a.data.as_ptr(), |s| s.as_ptr()), MR, Bias::None, None, c.as_mut_ptr(), ldc, 0..n.div_ceil(NR))
     };
 }
 
@@ -372,32 +388,44 @@ pub unsafe fn matmul_transposed_a_to(m: usize, at: &[f32], ldat: usize, b: &Pack
     #[cfg(target_arch = "x86_64")]
     unsafe {
         // (With k = 0 nothing is read: the pointer may then be any.)
-        depth_major(m, b, |pc, r0| at.get(pc * ldat + r0..).map_or(at.as_ptr(), |s| s.as_ptr()), ldat, c, ldc)
+        depth_major(m, b, |pc, r0| at.get(pc * ldat + r0..).map_or(at.as_ptr(), |s| s.as_ptr()), ldat, Bias::None, None, c, ldc, 0..n.div_ceil(NR))
     };
 }
 
-/// The tiles of `C (m × n) = A · B` on the calling thread, for an A
-/// already in depth-major order: `a_at(p, r0)` points at A's value
-/// (r0, p) of a tile's first row r0 (a multiple of 14); the tile's rows
-/// follow at stride 1, its depths at stride `a_k`.
+/// The tiles of `C (m × n) = A · B (+ bias) (+ R)` in column panels
+/// `panels` on the calling thread, for an A already in depth-major order:
+/// `a_at(p, r0)` points at A's value (r0, p) of a tile's first row r0 (a
+/// multiple of 14); the tile's rows follow at stride 1, its depths at
+/// stride `a_k`.
 ///
 /// # Safety
 /// AVX-512F; all 14 rows × the depths of every tile readable from
-/// `a_at`; C valid for writes at `i·ldc + j`, i < m, j < n.
+/// `a_at`; C valid for writes at `i·ldc + j`, i < m, j in the panels; R (if
+/// any) readable there at `i·ldr + j`; the bias as long as its kind says.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-unsafe fn depth_major(m: usize, b: &PackedB, a_at: impl Fn(usize, usize) -> *const f32, a_k: usize, c: *mut f32, ldc: usize) {
+#[allow(clippy::too_many_arguments)]
+unsafe fn depth_major(m: usize, b: &PackedB, a_at: impl Fn(usize, usize) -> *const f32, a_k: usize, bias: Bias<'_>, resid: Option<(*const f32, usize)>, c: *mut f32, ldc: usize, panels: std::ops::Range<usize>) {
     let (k, n) = (b.k, b.n);
     let bf = b.floats();
     let mut pc = 0;
     loop {
         let kc = KC.min(k - pc);
-        for jp in 0..n.div_ceil(NR) {
+        for jp in panels.clone() {
             let (j0, bp) = (jp * NR, &bf[jp * k * NR + pc * NR..][..kc * NR]);
             for r0 in (0..m).step_by(MR) {
-                let init = if pc > 0 { Init::Add } else { Init::Zero };
+                let init = if pc > 0 {
+                    Init::Add
+                } else {
+                    match bias {
+                        Bias::None => Init::Zero,
+                        Bias::PerColumn(v) => Init::Columns(v[j0..].as_ptr()),
+                        Bias::PerRow(v) => Init::Rows(v[r0..].as_ptr()),
+                    }
+                };
+                let fin = if pc + kc >= k { resid.map(|(p, ld)| (unsafe { p.add(r0 * ld + j0) }, ld)) } else { None };
                 // SAFETY: as the function's contract.
-                unsafe { tile(kc, a_at(pc, r0), a_k, bp, c.add(r0 * ldc + j0), ldc, MR.min(m - r0), NR.min(n - j0), init, None) };
+                unsafe { tile(kc, a_at(pc, r0), a_k, bp, c.add(r0 * ldc + j0), ldc, MR.min(m - r0), NR.min(n - j0), init, fin) };
             }
         }
         pc += kc;
