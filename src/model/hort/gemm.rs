@@ -288,23 +288,38 @@ unsafe fn product(m: usize, a: &[f32], lda: usize, b: &PackedB, bias: Bias<'_>, 
         // A short A (the image encoder's 257 rows): A packed once, in
         // parallel by tiles of rows, shared by the threads, which take
         // chunks of SHARED_PANELS column panels one at a time (a thread
-        // slowed by other work on the machine takes fewer).
+        // slowed by other work on the machine takes fewer). The packed A
+        // lives in a buffer of the calling thread that only grows (no
+        // zeroing per call: the packing writes every element).
+        thread_local! {
+            static SHARED_A: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
+        }
         let tiles = m.div_ceil(MR);
-        let mut pa = vec![0f32; tiles * k * MR];
-        pa.par_chunks_mut((k * MR).max(1)).enumerate().for_each(|(pi, dst)| pack_panel(&a[pi * MR * lda..], lda, MR.min(m - pi * MR), k, dst));
-        let pa = &pa;
-        (0..panels.div_ceil(SHARED_PANELS)).into_par_iter().with_max_len(1).for_each(|t| {
-            let range = t * SHARED_PANELS..((t + 1) * SHARED_PANELS).min(panels);
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: AVX-512F (a PackedB exists); tile r0's panel of A
-            // starts at (r0/14)·k·14 and holds k depths of 14 rows; this
-            // task alone writes these column panels of C.
-            unsafe {
-                let resid = resid.map(|(p, ld)| (p.get() as *const f32, ld));
-                depth_major(m, b, |pc, r0| pa.get((r0 / MR) * k * MR + pc * MR..).map_or(pa.as_ptr(), |s| s.as_ptr()), MR, bias, resid, cp.get(), ldc, range)
-            };
-            #[cfg(not(target_arch = "x86_64"))]
-            let _ = (range, pa);
+        let run = |pa: &mut Vec<f32>| {
+            if pa.len() < tiles * k * MR {
+                pa.resize(tiles * k * MR, 0.0);
+            }
+            pa[..tiles * k * MR].par_chunks_mut((k * MR).max(1)).enumerate().for_each(|(pi, dst)| pack_panel(&a[pi * MR * lda..], lda, MR.min(m - pi * MR), k, dst));
+            let pa = &pa[..tiles * k * MR];
+            (0..panels.div_ceil(SHARED_PANELS)).into_par_iter().with_max_len(1).for_each(|t| {
+                let range = t * SHARED_PANELS..((t + 1) * SHARED_PANELS).min(panels);
+                #[cfg(target_arch = "x86_64")]
+                // SAFETY: AVX-512F (a PackedB exists); tile r0's panel of A
+                // starts at (r0/14)·k·14 and holds k depths of 14 rows; this
+                // task alone writes these column panels of C.
+                unsafe {
+                    let resid = resid.map(|(p, ld)| (p.get() as *const f32, ld));
+                    depth_major(m, b, |pc, r0| pa.get((r0 / MR) * k * MR + pc * MR..).map_or(pa.as_ptr(), |s| s.as_ptr()), MR, bias, resid, cp.get(), ldc, range)
+                };
+                #[cfg(not(target_arch = "x86_64"))]
+                let _ = (range, pa);
+            });
+        };
+        // (Busy when this thread, waiting inside a product, picked up
+        // another: that one gets a buffer of its own.)
+        SHARED_A.with(|cell| match cell.try_borrow_mut() {
+            Ok(mut pa) => run(&mut pa),
+            Err(_) => run(&mut Vec::new()),
         });
     }
 }

@@ -107,6 +107,17 @@ fn row_strided(dims: &[usize], st: &[usize]) -> bool {
     dims.len() == 3 && st[2] == 1 && st[1] >= dims[2] && (dims[0] <= 1 || st[0] == dims[1] * st[1])
 }
 
+/// A vector of `len` floats that `fill` writes in full (every element),
+/// without zeroing it first (the outputs are tens of MB per call).
+fn filled(len: usize, fill: impl FnOnce(&mut [std::mem::MaybeUninit<f32>])) -> Vec<f32> {
+    let mut v = Vec::with_capacity(len);
+    fill(&mut v.spare_capacity_mut()[..len]);
+    // SAFETY: `fill` initialised the first `len` elements (the contract
+    // above; its callers write each output element once).
+    unsafe { v.set_len(len) };
+    v
+}
+
 struct Softmax;
 
 impl CustomOp1 for Softmax {
@@ -138,19 +149,20 @@ impl CustomOp1 for Geglu {
         let dims = l.dims();
         let d = *dims.last().unwrap_or(&0);
         let h = d / 2;
-        let mut out = vec![0f32; x.len() / 2];
-        out.par_chunks_mut(h).zip(x.par_chunks(d)).for_each(|(o, r)| {
-            let (a, g) = r.split_at(h);
-            #[cfg(target_arch = "x86_64")]
-            if gemm::available() {
-                // SAFETY: AVX-512F is present.
-                unsafe { simd::gelu_erf(o, g, Some(a)) };
-                return;
-            }
-            for ((oi, &ai), &gi) in o.iter_mut().zip(a).zip(g) {
-                // candle's GELU_erf formula for f32, unchanged.
-                *oi = ai * ((candle_core::cpu::erf::erf_f32(gi * std::f32::consts::FRAC_1_SQRT_2) + 1.0) * 0.5 * gi);
-            }
+        let out = filled(x.len() / 2, |out| {
+            out.par_chunks_mut(h.max(1)).zip(x.par_chunks(d.max(1))).for_each(|(o, r)| {
+                let (a, g) = r.split_at(h);
+                #[cfg(target_arch = "x86_64")]
+                if gemm::available() {
+                    // SAFETY: AVX-512F is present.
+                    unsafe { simd::gelu_erf(o, g, Some(a)) };
+                    return;
+                }
+                for ((oi, &ai), &gi) in o.iter_mut().zip(a).zip(g) {
+                    // candle's GELU_erf formula for f32, unchanged.
+                    oi.write(ai * ((candle_core::cpu::erf::erf_f32(gi * std::f32::consts::FRAC_1_SQRT_2) + 1.0) * 0.5 * gi));
+                }
+            })
         });
         let mut od = dims.to_vec();
         if let Some(last) = od.last_mut() {
@@ -272,10 +284,11 @@ impl CustomOp1 for GeluErf {
 
     fn cpu_fwd(&self, s: &CpuStorage, l: &Layout) -> Result<(CpuStorage, Shape)> {
         let x = contiguous_f32(s, l, self.name())?;
-        let mut out = vec![0f32; x.len()];
         #[cfg(target_arch = "x86_64")]
         // SAFETY: called only where AVX-512F is present (see `gelu_erf`).
-        out.par_chunks_mut(4096).zip(x.par_chunks(4096)).for_each(|(o, g)| unsafe { simd::gelu_erf(o, g, None) });
+        let out = filled(x.len(), |out| out.par_chunks_mut(4096).zip(x.par_chunks(4096)).for_each(|(o, g)| unsafe { simd::gelu_erf(o, g, None) }));
+        #[cfg(not(target_arch = "x86_64"))]
+        let out: Vec<f32> = candle_core::bail!("{}: AVX-512F only", self.name());
         Ok((CpuStorage::F32(out), l.shape().clone()))
     }
 }
@@ -421,9 +434,10 @@ mod simd {
         _mm512_castsi512_ps(_mm512_or_si512(_mm512_castps_si512(y), sign))
     }
 
-    /// `out = a · GELU_erf(g)` (`a` = 1 when `None`), element-wise.
+    /// `out = a · GELU_erf(g)` (`a` = 1 when `None`), element-wise; every
+    /// element of `out` (up to the inputs' length) is written.
     #[target_feature(enable = "avx512f")]
-    pub(super) fn gelu_erf(out: &mut [f32], g: &[f32], a: Option<&[f32]>) {
+    pub(super) fn gelu_erf(out: &mut [std::mem::MaybeUninit<f32>], g: &[f32], a: Option<&[f32]>) {
         let n = out.len().min(g.len()).min(a.map_or(usize::MAX, |a| a.len()));
         let c = _mm512_set1_ps;
         let mut i = 0;
@@ -437,7 +451,7 @@ mod simd {
                 if let Some(a) = a {
                     y = _mm512_mul_ps(_mm512_maskz_loadu_ps(k, a.as_ptr().add(i)), y);
                 }
-                _mm512_mask_storeu_ps(out.as_mut_ptr().add(i), k, y);
+                _mm512_mask_storeu_ps(out.as_mut_ptr().add(i) as *mut f32, k, y);
                 i += 16;
             }
         }
@@ -490,7 +504,12 @@ mod tests {
             let g: Vec<f32> = (0..4001).map(|i| (i as f32 - 2000.0) / 250.0).collect();
             let mut out = vec![0f32; g.len()];
             // SAFETY: AVX-512F is present.
-            unsafe { simd::gelu_erf(&mut out, &g, None) };
+            let mut raw = vec![std::mem::MaybeUninit::<f32>::uninit(); g.len()];
+            unsafe { simd::gelu_erf(&mut raw, &g, None) };
+            // SAFETY: gelu_erf wrote every element.
+            for (o, r) in out.iter_mut().zip(&raw) {
+                *o = unsafe { r.assume_init() };
+            }
             for (&o, &x) in out.iter().zip(&g) {
                 let want = 0.5 * x as f64 * (1.0 + candle_core::cpu::erf::erf_f64(x as f64 / std::f64::consts::SQRT_2));
                 assert!((o as f64 - want).abs() <= 2.5e-7 * (1.0 + x.abs() as f64), "gelu({x}) = {o}, want {want}");
