@@ -120,18 +120,31 @@ impl PackedB {
         }
         assert!(k == 0 || b.len() >= (k - 1) * ldb + n, "B too short for {k} × {n} with stride {ldb}");
         // Built line by line (no zero fill first: this runs per call on
-        // activations, tens of MB in the dense decoder).
-        let mut data = Vec::with_capacity(n.div_ceil(NR) * k * 2);
-        for pi in 0..n.div_ceil(NR) {
-            let (c0, w) = (pi * NR, NR.min(n - pi * NR));
-            for kk in 0..k {
-                let mut row = [0f32; NR];
-                row[..w].copy_from_slice(&b[kk * ldb + c0..][..w]);
-                let (lo, hi) = row.split_at(16);
-                data.push(Line(lo.try_into().expect("16 floats")));
-                data.push(Line(hi.try_into().expect("16 floats")));
+        // activations, tens of MB in the dense decoder), panels in parallel
+        // when large.
+        let len = n.div_ceil(NR) * k * 2;
+        let mut data = Vec::with_capacity(len);
+        if k > 0 {
+            let fill = |(pi, dst): (usize, &mut [std::mem::MaybeUninit<Line>])| {
+                let (c0, w) = (pi * NR, NR.min(n - pi * NR));
+                for (kk, pair) in dst.chunks_exact_mut(2).enumerate() {
+                    let mut row = [0f32; NR];
+                    row[..w].copy_from_slice(&b[kk * ldb + c0..][..w]);
+                    let (lo, hi) = row.split_at(16);
+                    pair[0].write(Line(lo.try_into().expect("16 floats")));
+                    pair[1].write(Line(hi.try_into().expect("16 floats")));
+                }
+            };
+            let spare = &mut data.spare_capacity_mut()[..len];
+            if k * n >= PARALLEL_FROM {
+                use rayon::prelude::*;
+                spare.par_chunks_mut(2 * k).enumerate().for_each(fill);
+            } else {
+                spare.chunks_mut(2 * k).enumerate().for_each(fill);
             }
         }
+        // SAFETY: every panel wrote its 2·k lines (k = 0: len = 0).
+        unsafe { data.set_len(len) };
         Some(PackedB { k, n, data })
     }
 
@@ -213,38 +226,73 @@ pub fn matmul(m: usize, a: &[f32], lda: usize, b: &PackedB, bias: Bias<'_>, c: &
 #[allow(clippy::too_many_arguments)]
 pub unsafe fn matmul_to(m: usize, a: &[f32], lda: usize, b: &PackedB, bias: Bias<'_>, c: *mut f32, ldc: usize, parallel: bool) {
     // SAFETY: the caller's promise about C.
-    unsafe { product(m, a, lda, b, bias, None, c, ldc, parallel) }
+    unsafe { product(m, a, lda, b, bias, NO_FIN, c, ldc, parallel) }
 }
 
-/// [`matmul_to`] plus a matrix added as the product's last step: `C = R +
-/// A·B + bias`, R (m × n) row-major with row stride `ldr` (a block's skip
-/// connection, added while the tile is in registers instead of in a pass
-/// of its own).
+/// What a product does to each finished element of C before storing it,
+/// while the tile is in registers (instead of a pass of its own): add R
+/// (m × n, row stride `ld`; a block's skip connection), then clamp at 0
+/// (a ReLU).
+#[derive(Clone, Copy, Default)]
+pub struct Epilogue<'a> {
+    /// `(R, its row stride)`.
+    pub residual: Option<(&'a [f32], usize)>,
+    /// `max(·, 0)` after the residual.
+    pub relu: bool,
+}
+
+/// [`matmul_to`] with an [`Epilogue`]: `C = f(A·B + bias + R)`.
 ///
 /// # Safety
 /// As [`matmul_to`]; R may not overlap C.
 ///
 /// # Panics
-/// When `a`, `r` or the bias is too short for its shape.
+/// When `a`, R or the bias is too short for its shape.
 #[allow(clippy::too_many_arguments)]
-pub unsafe fn matmul_residual_to(m: usize, a: &[f32], lda: usize, b: &PackedB, bias: Bias<'_>, r: &[f32], ldr: usize, c: *mut f32, ldc: usize, parallel: bool) {
+pub unsafe fn matmul_epilogue_to(m: usize, a: &[f32], lda: usize, b: &PackedB, bias: Bias<'_>, epi: Epilogue<'_>, c: *mut f32, ldc: usize, parallel: bool) {
     if m == 0 || b.n == 0 {
         return;
     }
-    assert!(ldr >= b.n && r.len() >= (m - 1) * ldr + b.n, "R too short");
+    if let Some((r, ldr)) = epi.residual {
+        assert!(ldr >= b.n && r.len() >= (m - 1) * ldr + b.n, "R too short");
+    }
+    let fin = Fin { resid: epi.residual.map(|(r, ld)| (r.as_ptr(), ld)), relu: epi.relu };
     // SAFETY: the caller's promise about C; R was checked above.
-    unsafe { product(m, a, lda, b, bias, Some((r.as_ptr(), ldr)), c, ldc, parallel) }
+    unsafe { product(m, a, lda, b, bias, fin, c, ldc, parallel) }
 }
 
-/// The shared body of [`matmul_to`] and [`matmul_residual_to`].
+/// An [`Epilogue`] as raw parts, applied at the last depth block: R's
+/// element for the tile's first value (and its row stride), the ReLU.
+#[derive(Clone, Copy)]
+struct Fin {
+    resid: Option<(*const f32, usize)>,
+    relu: bool,
+}
+
+const NO_FIN: Fin = Fin { resid: None, relu: false };
+
+impl Fin {
+    /// The epilogue of the tile at (r0, j0).
+    ///
+    /// # Safety
+    /// (r0, j0) inside R.
+    unsafe fn at(self, r0: usize, j0: usize) -> Fin {
+        Fin { resid: self.resid.map(|(p, ld)| (unsafe { p.add(r0 * ld + j0) }, ld)), relu: self.relu }
+    }
+}
+
+// SAFETY: R is only read, by threads that read disjoint tiles of it.
+unsafe impl Send for Fin {}
+unsafe impl Sync for Fin {}
+
+/// The shared body of [`matmul_to`] and [`matmul_epilogue_to`].
 #[allow(clippy::too_many_arguments)]
-unsafe fn product(m: usize, a: &[f32], lda: usize, b: &PackedB, bias: Bias<'_>, resid: Option<(*const f32, usize)>, c: *mut f32, ldc: usize, parallel: bool) {
+unsafe fn product(m: usize, a: &[f32], lda: usize, b: &PackedB, bias: Bias<'_>, fin: Fin, c: *mut f32, ldc: usize, parallel: bool) {
     let (k, n) = (b.k, b.n);
     if m == 0 || n == 0 {
         return;
     }
     assert!(a.len() >= (m - 1) * lda + k, "A too short");
-    let resid = resid.map(|(p, ld)| (SendPtr(p as *mut f32), ld));
     match bias {
         Bias::PerColumn(v) => assert!(v.len() >= n, "bias too short"),
         Bias::PerRow(v) => assert!(v.len() >= m, "bias too short"),
@@ -263,11 +311,10 @@ unsafe fn product(m: usize, a: &[f32], lda: usize, b: &PackedB, bias: Bias<'_>, 
         };
         #[cfg(target_arch = "x86_64")]
         unsafe {
-            let resid = resid.map(|(p, ld)| (p.get().add(r0 * ld) as *const f32, ld));
-            columns(rows, &a[r0 * lda..], lda, b, bias, resid, cp.get().add(r0 * ldc), ldc, p0, p1, apack)
+            columns(rows, &a[r0 * lda..], lda, b, bias, fin.at(r0, 0), cp.get().add(r0 * ldc), ldc, p0, p1, apack)
         };
         #[cfg(not(target_arch = "x86_64"))]
-        let _ = (r0, rows, p0, p1, apack, &cp, bias, resid);
+        let _ = (r0, rows, p0, p1, apack, &cp, bias, fin);
     };
     if threads <= 1 {
         part(0, m, 0, panels, &mut Vec::new());
@@ -308,8 +355,7 @@ unsafe fn product(m: usize, a: &[f32], lda: usize, b: &PackedB, bias: Bias<'_>, 
                 // starts at (r0/14)·k·14 and holds k depths of 14 rows; this
                 // task alone writes these column panels of C.
                 unsafe {
-                    let resid = resid.map(|(p, ld)| (p.get() as *const f32, ld));
-                    depth_major(m, b, |pc, r0| pa.get((r0 / MR) * k * MR + pc * MR..).map_or(pa.as_ptr(), |s| s.as_ptr()), MR, bias, resid, cp.get(), ldc, range)
+                    depth_major(m, b, |pc, r0| pa.get((r0 / MR) * k * MR + pc * MR..).map_or(pa.as_ptr(), |s| s.as_ptr()), MR, bias, fin, cp.get(), ldc, range)
                 };
                 #[cfg(not(target_arch = "x86_64"))]
                 let _ = (range, pa);
@@ -377,7 +423,7 @@ pub fn matmul_packed(a: &PackedA, b: &PackedB, c: &mut [f32], ldc: usize) {
     // values from `data[pi·k·14]`, depth p at +p·14; C was checked above.
     #[cfg(target_arch = "x86_64")]
     unsafe {
-        depth_major(m, b, |pc, r0| a.data.get((r0 / MR) * k * MR + pc * MR..).map_or(a.data.as_ptr(), |s| s.as_ptr()), MR, Bias::None, None, c.as_mut_ptr(), ldc, 0..n.div_ceil(NR))
+        depth_major(m, b, |pc, r0| a.data.get((r0 / MR) * k * MR + pc * MR..).map_or(a.data.as_ptr(), |s| s.as_ptr()), MR, Bias::None, NO_FIN, c.as_mut_ptr(), ldc, 0..n.div_ceil(NR))
     };
 }
 
@@ -403,7 +449,7 @@ pub unsafe fn matmul_transposed_a_to(m: usize, at: &[f32], ldat: usize, b: &Pack
     #[cfg(target_arch = "x86_64")]
     unsafe {
         // (With k = 0 nothing is read: the pointer may then be any.)
-        depth_major(m, b, |pc, r0| at.get(pc * ldat + r0..).map_or(at.as_ptr(), |s| s.as_ptr()), ldat, Bias::None, None, c, ldc, 0..n.div_ceil(NR))
+        depth_major(m, b, |pc, r0| at.get(pc * ldat + r0..).map_or(at.as_ptr(), |s| s.as_ptr()), ldat, Bias::None, NO_FIN, c, ldc, 0..n.div_ceil(NR))
     };
 }
 
@@ -420,7 +466,7 @@ pub unsafe fn matmul_transposed_a_to(m: usize, at: &[f32], ldat: usize, b: &Pack
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 #[allow(clippy::too_many_arguments)]
-unsafe fn depth_major(m: usize, b: &PackedB, a_at: impl Fn(usize, usize) -> *const f32, a_k: usize, bias: Bias<'_>, resid: Option<(*const f32, usize)>, c: *mut f32, ldc: usize, panels: std::ops::Range<usize>) {
+unsafe fn depth_major(m: usize, b: &PackedB, a_at: impl Fn(usize, usize) -> *const f32, a_k: usize, bias: Bias<'_>, fin: Fin, c: *mut f32, ldc: usize, panels: std::ops::Range<usize>) {
     let (k, n) = (b.k, b.n);
     let bf = b.floats();
     let mut pc = 0;
@@ -438,9 +484,11 @@ unsafe fn depth_major(m: usize, b: &PackedB, a_at: impl Fn(usize, usize) -> *con
                         Bias::PerRow(v) => Init::Rows(v[r0..].as_ptr()),
                     }
                 };
-                let fin = if pc + kc >= k { resid.map(|(p, ld)| (unsafe { p.add(r0 * ld + j0) }, ld)) } else { None };
                 // SAFETY: as the function's contract.
-                unsafe { tile(kc, a_at(pc, r0), a_k, bp, c.add(r0 * ldc + j0), ldc, MR.min(m - r0), NR.min(n - j0), init, fin) };
+                unsafe {
+                    let fin = if pc + kc >= k { fin.at(r0, j0) } else { NO_FIN };
+                    tile(kc, a_at(pc, r0), a_k, bp, c.add(r0 * ldc + j0), ldc, MR.min(m - r0), NR.min(n - j0), init, fin)
+                };
             }
         }
         pc += kc;
@@ -469,7 +517,7 @@ impl SendPtr {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 #[allow(clippy::too_many_arguments)]
-unsafe fn columns(m: usize, a: &[f32], lda: usize, b: &PackedB, bias: Bias<'_>, resid: Option<(*const f32, usize)>, c: *mut f32, ldc: usize, p0: usize, p1: usize, apack: &mut Vec<f32>) {
+unsafe fn columns(m: usize, a: &[f32], lda: usize, b: &PackedB, bias: Bias<'_>, fin: Fin, c: *mut f32, ldc: usize, p0: usize, p1: usize, apack: &mut Vec<f32>) {
     let (k, n) = (b.k, b.n);
     let bf = b.floats();
     let mut pc = 0;
@@ -503,10 +551,12 @@ unsafe fn columns(m: usize, a: &[f32], lda: usize, b: &PackedB, bias: Bias<'_>, 
                         }
                     };
                     // The residual joins at the last depth block.
-                    let fin = if pc + kc >= k { resid.map(|(p, ld)| (unsafe { p.add(r0 * ld + j0) }, ld)) } else { None };
                     // SAFETY: the tile (rows × cols at r0, j0) lies inside C
                     // (and inside R).
-                    unsafe { tile(kc, apack[pi * kc * MR..][..kc * MR].as_ptr(), MR, bp, c.add(r0 * ldc + j0), ldc, rows, cols, init, fin) };
+                    unsafe {
+                        let fin = if pc + kc >= k { fin.at(r0, j0) } else { NO_FIN };
+                        tile(kc, apack[pi * kc * MR..][..kc * MR].as_ptr(), MR, bp, c.add(r0 * ldc + j0), ldc, rows, cols, init, fin)
+                    };
                 }
             }
             ic += mc;
@@ -564,12 +614,12 @@ enum Init {
 /// AVX-512F; `a` holds the 14 × kc values as above, `b` `kc × 32`
 /// (64-byte aligned rows); `c` points at a tile with `rows` rows of `cols`
 /// writable floats, row stride `ldc`; the bias pointers hold `cols` /
-/// `rows` values; `fin` (a matrix added at the store) is a tile like C's.
+/// `rows` values; `fin.resid` (a matrix added at the store) is a tile like C's.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 #[allow(clippy::too_many_arguments)]
 #[inline]
-unsafe fn tile(kc: usize, a: *const f32, a_k: usize, b: &[f32], c: *mut f32, ldc: usize, rows: usize, cols: usize, init: Init, fin: Option<(*const f32, usize)>) {
+unsafe fn tile(kc: usize, a: *const f32, a_k: usize, b: &[f32], c: *mut f32, ldc: usize, rows: usize, cols: usize, init: Init, fin: Fin) {
     let m0: __mmask16 = if cols >= 16 { 0xffff } else { ((1u32 << cols) - 1) as u16 };
     let m1: __mmask16 = if cols >= 32 { 0xffff } else if cols > 16 { ((1u32 << (cols - 16)) - 1) as u16 } else { 0 };
     let mut acc = [[_mm512_setzero_ps(); 2]; MR];
@@ -608,10 +658,14 @@ unsafe fn tile(kc: usize, a: *const f32, a_k: usize, b: &[f32], c: *mut f32, ldc
                 v0 = _mm512_add_ps(_mm512_maskz_loadu_ps(m0, ci), v0);
                 v1 = _mm512_add_ps(_mm512_maskz_loadu_ps(m1, ci.add(16)), v1);
             }
-            if let Some((r, ldr)) = fin {
+            if let Some((r, ldr)) = fin.resid {
                 let ri = r.add(i * ldr);
                 v0 = _mm512_add_ps(_mm512_maskz_loadu_ps(m0, ri), v0);
                 v1 = _mm512_add_ps(_mm512_maskz_loadu_ps(m1, ri.add(16)), v1);
+            }
+            if fin.relu {
+                v0 = _mm512_max_ps(v0, _mm512_setzero_ps());
+                v1 = _mm512_max_ps(v1, _mm512_setzero_ps());
             }
             _mm512_mask_storeu_ps(ci, m0, v0);
             _mm512_mask_storeu_ps(ci.add(16), m1, v1);
@@ -680,15 +734,16 @@ mod tests {
                             assert!((g - e).abs() <= 1e-5 * (1.0 + k as f64).sqrt(), "{m}×{k}×{n} at ({i}, {j}): {g} vs {e}");
                         }
                     }
-                    // The same plus a residual R (row stride n + 2).
+                    // ReLU(the same plus a residual R (row stride n + 2)).
                     let ldr = n + 2;
                     let r = values((m - 1) * ldr + n, 6);
                     let mut c = vec![f32::NAN; (m - 1) * ldc + n];
                     // SAFETY: C holds m rows of stride ldc ≥ n.
-                    unsafe { matmul_residual_to(m, &a, lda, b, bias, &r, ldr, c.as_mut_ptr(), ldc, parallel) };
+                    let epi = Epilogue { residual: Some((&r, ldr)), relu: true };
+                    unsafe { matmul_epilogue_to(m, &a, lda, b, bias, epi, c.as_mut_ptr(), ldc, parallel) };
                     for i in 0..m {
                         for j in 0..n {
-                            let (g, e) = (c[i * ldc + j] as f64, want[i * n + j] + r[i * ldr + j] as f64);
+                            let (g, e) = (c[i * ldc + j] as f64, (want[i * n + j] + r[i * ldr + j] as f64).max(0.0));
                             assert!((g - e).abs() <= 1e-5 * (1.0 + k as f64).sqrt(), "residual, {m}×{k}×{n} at ({i}, {j}): {g} vs {e}");
                         }
                     }

@@ -232,7 +232,8 @@ impl candle_core::CustomOp2 for LinearOp<'_> {
         let bias = self.bias.map_or(Bias::None, Bias::PerColumn);
         // SAFETY: C is the whole m × n buffer (ldc = n), written in full;
         // R is a separate buffer of the same shape.
-        let out = gemm::output_buffer(m * n, |c| unsafe { gemm::matmul_residual_to(m, x, k, self.weight, bias, r, n, c, n, true) });
+        let epi = gemm::Epilogue { residual: Some((r, n)), relu: false };
+        let out = gemm::output_buffer(m * n, |c| unsafe { gemm::matmul_epilogue_to(m, x, k, self.weight, bias, epi, c, n, true) });
         Ok((CpuStorage::F32(out), Shape::from(dims)))
     }
 }
@@ -348,6 +349,13 @@ impl Conv1x1 {
 
     /// Applies the convolution to `(B, in, …)`; returns `(B, out, …)`.
     pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        self.forward_with(x, None, false)
+    }
+
+    /// `f(conv(x) + residual)` with f = ReLU when `relu`: on AVX-512 CPUs
+    /// the residual (the output's shape) and the ReLU are applied by the
+    /// product as it stores each tile (no passes of their own).
+    pub fn forward_with(&self, x: &Tensor, residual: Option<&Tensor>, relu: bool) -> Result<Tensor> {
         let dims = x.dims().to_vec();
         let (b, c) = (dims[0], dims[1]);
         let m: usize = dims[2..].iter().product();
@@ -357,19 +365,33 @@ impl Conv1x1 {
             let o = self.weight.dim(0)?;
             let bias = self.bias.as_ref().map(|t| t.flatten_all()?.to_vec1::<f32>()).transpose()?;
             let x = x.contiguous()?;
-            let out = with_f32(&x, |xv| {
-                with_f32(&self.weight, |w| {
-                    gemm::output_buffer(b * o * m, |out| {
-                        for (bi, xb) in xv.chunks(c * m.max(1)).enumerate().take(b) {
-                            let pb = PackedB::new_rows(xb, m, c, m).expect("AVX-512F was detected");
-                            let bias = bias.as_deref().map_or(Bias::None, Bias::PerRow);
-                            // SAFETY: sample bi's (o × m) block of the
-                            // buffer, written in full.
-                            unsafe { gemm::matmul_to(o, w, c, &pb, bias, out.add(bi * o * m), m, true) };
-                        }
+            let mut od = dims.clone();
+            od[1] = o;
+            let residual = match residual {
+                Some(r) if r.dims() != od.as_slice() => candle_core::bail!("1×1 convolution: residual {:?} for an output {od:?}", r.shape()),
+                Some(r) => Some(r.contiguous()?),
+                None => None,
+            };
+            let run = |rv: Option<&[f32]>| {
+                with_f32(&x, |xv| {
+                    with_f32(&self.weight, |w| {
+                        gemm::output_buffer(b * o * m, |out| {
+                            for (bi, xb) in xv.chunks(c * m.max(1)).enumerate().take(b) {
+                                let pb = PackedB::new_rows(xb, m, c, m).expect("AVX-512F was detected");
+                                let bias = bias.as_deref().map_or(Bias::None, Bias::PerRow);
+                                let epi = gemm::Epilogue { residual: rv.map(|r| (&r[bi * o * m..], m)), relu };
+                                // SAFETY: sample bi's (o × m) block of the
+                                // buffer, written in full.
+                                unsafe { gemm::matmul_epilogue_to(o, w, c, &pb, bias, epi, out.add(bi * o * m), m, true) };
+                            }
+                        })
                     })
                 })
-            })??;
+            };
+            let out = match &residual {
+                Some(r) => with_f32(r, |rv| run(Some(rv)))?,
+                None => run(None),
+            }??;
             let mut od = dims;
             od[1] = o;
             return Tensor::from_vec(out, od, x.device());
@@ -381,7 +403,14 @@ impl Conv1x1 {
         }
         let mut out = dims;
         out[1] = self.weight.dim(0)?;
-        y.reshape(out)
+        let mut y = y.reshape(out)?;
+        if let Some(r) = residual {
+            y = (y + r)?;
+        }
+        if relu {
+            y = y.relu()?;
+        }
+        Ok(y)
     }
 }
 
@@ -444,11 +473,10 @@ impl MlpConv {
     /// Applies the layers.
     pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
         let mut x = x.clone();
+        let last = self.layers.len().saturating_sub(1);
         for (i, l) in self.layers.iter().enumerate() {
-            if i > 0 {
-                x = x.relu()?;
-            }
-            x = l.forward(&x)?;
+            // The ReLU between layers, applied by the layer before it.
+            x = l.forward_with(&x, None, i < last)?;
         }
         Ok(x)
     }
@@ -474,8 +502,8 @@ impl MlpRes {
 
     /// Applies the block to `(B, in, N)`.
     pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        let h = self.conv_2.forward(&self.conv_1.forward(x)?.relu()?)?;
-        h + self.conv_shortcut.forward(x)?
+        let h = self.conv_1.forward_with(x, None, true)?;
+        self.conv_2.forward_with(&h, Some(&self.conv_shortcut.forward(x)?), false)
     }
 }
 

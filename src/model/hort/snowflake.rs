@@ -77,7 +77,7 @@ impl SkipTransformer {
             Some(f) => Self::fused_attention(f, &pts, &q, &k, &v, &idx, kk)?,
             None => self.reference_attention(pos, &q, &k, &v, idx, kk)?,
         };
-        self.conv_end.forward(&agg)? + identity
+        self.conv_end.forward_with(&agg, Some(&identity), false)
     }
 
     /// The local attention by [`LocalAttention`]: (1, d, n) in and out.
