@@ -141,12 +141,12 @@ fn ops() {
     };
     time("linear 512→512 (2049 tokens), candle", &|| lin.forward(&x).unwrap());
     time("linear 512→512, hortbench", &|| lin2.forward(&x).unwrap());
-    time("self-attention (8 heads, 2049 × 2049), candle matmuls", &|| layers::unfused_attention(&x, &x, &x, 8).unwrap());
+    time("self-attention (8 heads, 2049 × 2049), candle matmuls", &|| layers::unfused_attention(&x, &x, &x, 8, 0.125).unwrap());
     if hortbench::model::hort::gemm::available() {
-        time("self-attention, hortbench fused", &|| kernels::attention(&x, &x, &x, 8).unwrap());
-        time("cross-attention (2049 × 258), hortbench fused", &|| kernels::attention(&x, &ctx, &ctx, 8).unwrap());
+        time("self-attention, hortbench fused", &|| kernels::attention(&x, &x, &x, 8, 0.125).unwrap());
+        time("cross-attention (2049 × 258), hortbench fused", &|| kernels::attention(&x, &ctx, &ctx, 8, 0.125).unwrap());
     }
-    time("cross-attention, candle matmuls", &|| layers::unfused_attention(&x, &ctx, &ctx, 8).unwrap());
+    time("cross-attention, candle matmuls", &|| layers::unfused_attention(&x, &ctx, &ctx, 8, 0.125).unwrap());
     time("GEGLU proj 512→4096, candle", &|| ff.forward(&x).unwrap());
     time("GEGLU proj 512→4096, hortbench", &|| ff2.forward(&x).unwrap());
     time("GEGLU gate, candle ops (narrow, gelu_erf, mul)", &|| (h.narrow(D::Minus1, 0, 2048).unwrap() * h.narrow(D::Minus1, 2048, 2048).unwrap().gelu_erf().unwrap()).unwrap());

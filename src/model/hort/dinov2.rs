@@ -7,7 +7,7 @@
 //! at load time, since HORT always runs at 224×224).
 
 use super::config::HortConfig;
-use super::layers::{LayerNorm, Linear, QkvProjection, linear};
+use super::layers::{LayerNorm, Linear, QkvProjection, linear, query_scale};
 use super::trace::Trace;
 use candle_core::{DType, Module, Result, Tensor};
 use candle_nn::VarBuilder;
@@ -33,7 +33,8 @@ impl Block {
         let att = vb.pp("attention");
         Ok(Block {
             norm1: LayerNorm::new(d, 1e-6, vb.pp("norm1"))?,
-            qkv: QkvProjection::new(linear(d, d, att.pp("attention.query"))?, linear(d, d, att.pp("attention.key"))?, linear(d, d, att.pp("attention.value"))?, d),
+            // 1/√Dh folded into the query projection (attention gets 1).
+            qkv: QkvProjection::new(linear(d, d, att.pp("attention.query"))?.scaled(query_scale(d / cfg.dino_heads))?, linear(d, d, att.pp("attention.key"))?, linear(d, d, att.pp("attention.value"))?, d),
             dense: linear(d, d, att.pp("output.dense"))?.scale_outputs(&vb.get(d, "layer_scale1.lambda1")?)?,
             norm2: LayerNorm::new(d, 1e-6, vb.pp("norm2"))?,
             fc1: linear(d, d * cfg.dino_mlp_ratio, vb.pp("mlp.fc1"))?,
@@ -45,7 +46,7 @@ impl Block {
     fn forward(&self, x: &Tensor) -> Result<Tensor> {
         let h = self.norm1.forward(x)?;
         let (q, k, v) = self.qkv.forward(&h)?;
-        let a = super::layers::attention(&q, &k, &v, self.heads)?;
+        let a = super::layers::attention(&q, &k, &v, self.heads, 1.0)?;
         // x + λ₁ ⊙ dense(a), then x + λ₂ ⊙ fc2(GELU(fc1(norm2(x)))): the
         // scales are in the layers, the residuals added by their products.
         let x = self.dense.forward_residual(&a, x)?;

@@ -184,6 +184,8 @@ const SCORES_LD: usize = ATTENTION_ROWS.div_ceil(gemm::TILE_ROWS) * gemm::TILE_R
 
 struct Attention {
     heads: usize,
+    /// Factor applied to q first (1/√Dh; 1 when the projection applied it).
+    q_scale: f32,
 }
 
 impl CustomOp3 for Attention {
@@ -199,12 +201,17 @@ impl CustomOp3 for Attention {
             candle_core::bail!("{}: shapes {:?}, {:?}, {:?} with {} heads", self.name(), l1.shape(), l2.shape(), l3.shape(), self.heads);
         }
         let (h, dh) = (self.heads, hd / self.heads);
-        let scale = (1.0 / (dh as f64).sqrt()) as f32;
-        // The scaled queries, contiguous (B·T rows of hd).
-        let mut qs = Vec::with_capacity(b * t * hd);
-        for r in 0..b * t {
-            qs.extend(q[r * lq..r * lq + hd].iter().map(|x| x * scale));
-        }
+        // The scaled queries, contiguous (B·T rows of hd), unless the scale
+        // is 1 (then q is read in place, row stride lq).
+        let (qs, lqs) = if self.q_scale == 1.0 {
+            (std::borrow::Cow::Borrowed(q), lq)
+        } else {
+            let mut qs = Vec::with_capacity(b * t * hd);
+            for r in 0..b * t {
+                qs.extend(q[r * lq..r * lq + hd].iter().map(|x| x * self.q_scale));
+            }
+            (std::borrow::Cow::Owned(qs), hd)
+        };
         // Keys and values of every (sample, head), packed once.
         let packed: Vec<(PackedA, PackedB)> = (0..b * h)
             .into_par_iter()
@@ -230,7 +237,7 @@ impl CustomOp3 for Attention {
                 // The scores transposed, one row of 64 queries per key (k·qᵀ):
                 // the layout the value product reads as its left-hand side
                 // without a copy.
-                let qb = PackedB::new_transposed(&qs[at..], hd, rows, dh).expect("AVX-512F was detected");
+                let qb = PackedB::new_transposed(&qs[(bi * t + r0) * lqs + hi * dh..], lqs, rows, dh).expect("AVX-512F was detected");
                 scores.resize(s * SCORES_LD, 0.0);
                 gemm::matmul_packed(ka, &qb, scores, SCORES_LD);
                 // The softmax's exponentials per query (down the columns); its
@@ -270,9 +277,12 @@ impl CustomOp3 for Attention {
 ///
 /// The three may be column ranges of one tensor (a fused q/k/v product):
 /// rows need only be contiguous and evenly spaced, nothing is copied then.
-pub fn attention(q: &Tensor, k: &Tensor, v: &Tensor, heads: usize) -> Result<Tensor> {
+///
+/// `q_scale` multiplies the queries first: 1/√Dh, or 1 when the query
+/// projection already applied it (see [`super::layers::attention`]).
+pub fn attention(q: &Tensor, k: &Tensor, v: &Tensor, heads: usize, q_scale: f32) -> Result<Tensor> {
     let rows = |t: &Tensor| if row_strided(t.dims(), t.stride()) { Ok(t.clone()) } else { t.contiguous() };
-    rows(q)?.apply_op3_no_bwd(&rows(k)?, &rows(v)?, &Attention { heads })
+    rows(q)?.apply_op3_no_bwd(&rows(k)?, &rows(v)?, &Attention { heads, q_scale })
 }
 
 struct GeluErf;
@@ -530,11 +540,18 @@ mod tests {
         let q = Tensor::from_vec(vals(b * t * h * dh, 1), (b, t, h * dh), &dev).unwrap();
         let k = Tensor::from_vec(vals(b * s * h * dh, 2), (b, s, h * dh), &dev).unwrap();
         let v = Tensor::from_vec(vals(b * s * h * dh, 3), (b, s, h * dh), &dev).unwrap();
-        let got = attention(&q, &k, &v, h).unwrap();
-        let want = super::super::layers::unfused_attention(&q, &k, &v, h).unwrap();
+        let sc = 1.0 / (dh as f32).sqrt();
+        let got = attention(&q, &k, &v, h, sc).unwrap();
+        let want = super::super::layers::unfused_attention(&q, &k, &v, h, sc).unwrap();
         assert_eq!(got.dims(), want.dims());
-        let e = (got - want).unwrap().abs().unwrap().flatten_all().unwrap().max(0).unwrap().to_scalar::<f32>().unwrap();
+        let e = (&got - &want).unwrap().abs().unwrap().flatten_all().unwrap().max(0).unwrap().to_scalar::<f32>().unwrap();
         assert!(e < 1e-5, "{e}");
+        // Queries scaled beforehand and read in place from a column range
+        // of a wider tensor (as after a fused q/k/v product).
+        let wide = Tensor::cat(&[&(&q * sc as f64).unwrap(), &q], 2).unwrap();
+        let pre = attention(&wide.narrow(2, 0, h * dh).unwrap(), &k, &v, h, 1.0).unwrap();
+        let e = (pre - &want).unwrap().abs().unwrap().flatten_all().unwrap().max(0).unwrap().to_scalar::<f32>().unwrap();
+        assert!(e < 1e-5, "prescaled: {e}");
     }
 
     #[test]

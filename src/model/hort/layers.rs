@@ -93,6 +93,15 @@ impl Linear {
         }
     }
 
+    /// The layer with every output multiplied by `f` ([`Linear::scale_outputs`]).
+    pub fn scaled(self, f: f32) -> Result<Linear> {
+        let n = match &self.imp {
+            LinearImpl::Packed { weight, .. } => weight.n(),
+            LinearImpl::Candle(l) => l.weight().dim(0)?,
+        };
+        self.scale_outputs(&Tensor::from_vec(vec![f; n], n, &candle_core::Device::Cpu)?)
+    }
+
     /// One layer computing several layers of the same input side by side
     /// (output columns in the order given), or `None` when they are not all
     /// packed (no AVX-512) or not of compatible shapes. A divergence from
@@ -508,19 +517,27 @@ impl MlpRes {
 }
 
 /// Multi-head scaled dot-product attention on `(B, T, H·Dh)` queries and
-/// `(B, S, H·Dh)` keys/values; returns `(B, T, H·Dh)`. Fused per block of
-/// queries on AVX-512 CPUs ([`super::kernels::attention`]), else candle's
-/// matmuls around the softmax kernel.
-pub fn attention(q: &Tensor, k: &Tensor, v: &Tensor, heads: usize) -> Result<Tensor> {
+/// `(B, S, H·Dh)` keys/values; returns `(B, T, H·Dh)`. `q_scale` multiplies
+/// the queries first: 1/√Dh, or 1 when the query projection already
+/// applied it (the blocks fold it into their `to_q` weights at load: exact
+/// for Dh = 64, whose 1/8 is a power of two). Fused per block of queries on
+/// AVX-512 CPUs ([`super::kernels::attention`]), else candle's matmuls
+/// around the softmax kernel.
+pub fn attention(q: &Tensor, k: &Tensor, v: &Tensor, heads: usize, q_scale: f32) -> Result<Tensor> {
     if gemm::available() && q.dtype() == DType::F32 {
-        return super::kernels::attention(q, k, v, heads);
+        return super::kernels::attention(q, k, v, heads, q_scale);
     }
-    unfused_attention(q, k, v, heads)
+    unfused_attention(q, k, v, heads, q_scale)
+}
+
+/// 1/√Dh, the attention's query scale.
+pub fn query_scale(head_dim: usize) -> f32 {
+    (1.0 / (head_dim as f64).sqrt()) as f32
 }
 
 /// [`attention`] with candle's matmuls (the reference the fused kernel is
 /// tested against).
-pub fn unfused_attention(q: &Tensor, k: &Tensor, v: &Tensor, heads: usize) -> Result<Tensor> {
+pub fn unfused_attention(q: &Tensor, k: &Tensor, v: &Tensor, heads: usize, q_scale: f32) -> Result<Tensor> {
     let (b, t, hd) = q.dims3()?;
     let s = k.dim(1)?;
     let dh = hd / heads;
@@ -529,7 +546,7 @@ pub fn unfused_attention(q: &Tensor, k: &Tensor, v: &Tensor, heads: usize) -> Re
     let v = v.reshape((b, s, heads, dh))?.transpose(1, 2)?.contiguous()?;
     // The 1/√dh scale is applied to q (T·dh products) rather than to the
     // T·S scores: the same value up to rounding, far fewer operations.
-    let q = (q * (1.0 / (dh as f64).sqrt()))?;
+    let q = if q_scale == 1.0 { q } else { (q * q_scale as f64)? };
     let att = q.matmul(&k.t()?)?;
     let att = super::kernels::softmax_last_dim(&att)?;
     att.matmul(&v)?.transpose(1, 2)?.contiguous()?.reshape((b, t, hd))

@@ -4,7 +4,7 @@
 //! → GEGLU feed-forward, `proj_out`, and the residual to the query table.
 
 use super::config::HortConfig;
-use super::layers::{LayerNorm, Linear, QkvProjection, attention, linear, linear_no_bias};
+use super::layers::{LayerNorm, Linear, QkvProjection, attention, linear, linear_no_bias, query_scale};
 use super::trace::Trace;
 use candle_core::{Module, Result, Tensor};
 use candle_nn::{GroupNorm, VarBuilder, group_norm};
@@ -22,7 +22,8 @@ struct Attn {
 impl Attn {
     fn new(width: usize, ctx: usize, inner: usize, heads: usize, vb: VarBuilder) -> Result<Self> {
         Ok(Attn {
-            to_q: linear_no_bias(width, inner, vb.pp("to_q"))?,
+            // 1/√Dh folded into the query projection (attention gets 1).
+            to_q: linear_no_bias(width, inner, vb.pp("to_q"))?.scaled(query_scale(inner / heads))?,
             to_k: linear_no_bias(ctx, inner, vb.pp("to_k"))?,
             to_v: linear_no_bias(ctx, inner, vb.pp("to_v"))?,
             to_out: linear(inner, width, vb.pp("to_out.0"))?,
@@ -32,7 +33,7 @@ impl Attn {
 
     /// The attention before `to_out`.
     fn attend(&self, x: &Tensor, ctx: &Tensor) -> Result<Tensor> {
-        attention(&self.to_q.forward(x)?, &self.to_k.forward(ctx)?, &self.to_v.forward(ctx)?, self.heads)
+        attention(&self.to_q.forward(x)?, &self.to_k.forward(ctx)?, &self.to_v.forward(ctx)?, self.heads, 1.0)
     }
 }
 
@@ -47,14 +48,16 @@ struct SelfAttn {
 
 impl SelfAttn {
     fn new(width: usize, inner: usize, heads: usize, vb: VarBuilder) -> Result<Self> {
-        let (q, k, v) = (linear_no_bias(width, inner, vb.pp("to_q"))?, linear_no_bias(width, inner, vb.pp("to_k"))?, linear_no_bias(width, inner, vb.pp("to_v"))?);
+        // 1/√Dh folded into the query projection (attention gets 1).
+        let q = linear_no_bias(width, inner, vb.pp("to_q"))?.scaled(query_scale(inner / heads))?;
+        let (k, v) = (linear_no_bias(width, inner, vb.pp("to_k"))?, linear_no_bias(width, inner, vb.pp("to_v"))?);
         Ok(SelfAttn { qkv: QkvProjection::new(q, k, v, inner), to_out: linear(inner, width, vb.pp("to_out.0"))?, heads })
     }
 
     /// The attention before `to_out`.
     fn attend(&self, x: &Tensor) -> Result<Tensor> {
         let (q, k, v) = self.qkv.forward(x)?;
-        attention(&q, &k, &v, self.heads)
+        attention(&q, &k, &v, self.heads, 1.0)
     }
 }
 
