@@ -166,15 +166,20 @@ impl PackedB {
     /// # Panics
     /// When `s` has fewer than n values.
     pub fn scale_columns(&mut self, s: &[f32]) {
+        use rayon::prelude::*;
         assert!(s.len() >= self.n, "{} scales for {} columns", s.len(), self.n);
         let (k, n) = (self.k, self.n);
-        for (pi, panel) in self.floats_mut().chunks_mut((k * NR).max(1)).enumerate() {
-            for row in panel.chunks_mut(NR) {
-                for (j, v) in row.iter_mut().enumerate().take(n.saturating_sub(pi * NR)) {
-                    *v *= s[pi * NR + j];
+        // Panels in parallel (this runs at load time on every DINOv2 layer).
+        self.floats_mut().par_chunks_mut((k * NR).max(1)).enumerate().for_each(|(pi, panel)| {
+            let mut f = [0f32; NR];
+            let w = NR.min(n - pi * NR);
+            f[..w].copy_from_slice(&s[pi * NR..][..w]);
+            for row in panel.chunks_exact_mut(NR) {
+                for (v, f) in row.iter_mut().zip(&f) {
+                    *v *= f;
                 }
             }
-        }
+        });
     }
 
     /// Depth (rows of B).

@@ -84,6 +84,10 @@ impl Linear {
                 let bias = bias.map(|b| Arc::new(b.iter().zip(&sv).map(|(b, s)| b * s).collect()));
                 Ok(Linear { imp: LinearImpl::Packed { weight, bias } })
             }
+            // A weight that is not contiguous is a zero-stride placeholder
+            // (the shape-only build that lists a preset's keys): scaling it
+            // would allocate the full weight for nothing.
+            LinearImpl::Candle(l) if !l.weight().is_contiguous() => Ok(Linear { imp: LinearImpl::Candle(l) }),
             LinearImpl::Candle(l) => {
                 let col = s.reshape((sv.len(), 1))?;
                 let w = l.weight().broadcast_mul(&col)?;
@@ -550,4 +554,39 @@ pub fn unfused_attention(q: &Tensor, k: &Tensor, v: &Tensor, heads: usize, q_sca
     let att = q.matmul(&k.t()?)?;
     let att = super::kernels::softmax_last_dim(&att)?;
     att.matmul(&v)?.transpose(1, 2)?.contiguous()?.reshape((b, t, hd))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use candle_core::Device;
+
+    /// Regression: folding a scale into the zero-stride placeholders of the
+    /// key-listing build (`Checkpoint::expected_keys`) materialised every
+    /// DINOv2 weight it touched (load 1.1 → 2.4 s, +270 MB peak).
+    #[test]
+    fn scaling_a_placeholder_layer_allocates_nothing() {
+        let w = Tensor::zeros((), DType::F32, &Device::Cpu).unwrap().broadcast_as((8, 4)).unwrap();
+        let l = Linear { imp: LinearImpl::Candle(candle_nn::Linear::new(w, None)) };
+        let l = l.scaled(0.5).unwrap();
+        match &l.imp {
+            LinearImpl::Candle(c) => assert!(!c.weight().is_contiguous(), "the placeholder was materialised"),
+            LinearImpl::Packed { .. } => panic!("a placeholder is never packed"),
+        }
+    }
+
+    #[test]
+    fn scaled_outputs_match_scaling_afterwards() {
+        let dev = Device::Cpu;
+        let w = Tensor::from_vec((0..12).map(|i| i as f32 * 0.25 - 1.0).collect::<Vec<_>>(), (3, 4), &dev).unwrap();
+        let b = Tensor::from_vec(vec![0.5f32, -1.0, 2.0], 3, &dev).unwrap();
+        let x = Tensor::from_vec((0..8).map(|i| (i as f32).sin()).collect::<Vec<_>>(), (2, 4), &dev).unwrap();
+        let s = Tensor::from_vec(vec![2.0f32, -0.5, 0.125], 3, &dev).unwrap();
+        let vb = VarBuilder::from_tensors([("weight".to_string(), w), ("bias".to_string(), b)].into_iter().collect(), DType::F32, &dev);
+        let plain = linear(4, 3, vb.clone()).unwrap();
+        let want = plain.forward(&x).unwrap().broadcast_mul(&s).unwrap();
+        let got = linear(4, 3, vb).unwrap().scale_outputs(&s).unwrap().forward(&x).unwrap();
+        let e = (got - want).unwrap().abs().unwrap().flatten_all().unwrap().max(0).unwrap().to_scalar::<f32>().unwrap();
+        assert!(e < 1e-6, "{e}");
+    }
 }
