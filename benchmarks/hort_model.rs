@@ -17,10 +17,9 @@
 //!    candle's way next to hortbench's.
 //!
 //! Threads: the matrix products and the kNN follow rayon (`RAYON_NUM_THREADS`,
-//! default one per core). The official PyTorch figure to compare with
-//! (../shared/golden/hort_tiny/full_model_timing.json, same kind of 2-core
-//! machine, idle) is 5.45–6.14 s per forward; compare only figures taken
-//! side by side on the same machine and load.
+//! default one per core). Compare with the official PyTorch model only side
+//! by side on the same machine and load (README, Benchmarks: how that was
+//! measured; the golden file's 5.45–6.14 s was taken on another day).
 
 // The binary's allocator, so the figures are those of `hortbench run`.
 #[global_allocator]
