@@ -9,7 +9,12 @@
 //! - [`snowflake`]: dense decoder (`pointcloud_upsampler.decoder.`),
 //! - [`checkpoint`]: the official `.pth.tar` and `.safetensors` files, with a
 //!   strict key check; [`config`]: presets and FLOPs; [`preprocess`]: crop,
-//!   normalisation, hand inputs, output files.
+//!   normalisation, hand inputs, output files;
+//! - what the blocks compute with on CPUs: [`layers`] (Linear, LayerNorm,
+//!   1×1 convolutions, attention), [`gemm`] (the AVX-512 matrix product),
+//!   [`kernels`] (fused attention and element-wise kernels),
+//!   [`local_attention`] (the dense decoder's fused local attention),
+//!   [`sampling`] (kNN, pixel-aligned features).
 //!
 //! Architecture facts: `../shared/spec/model.md`; reference outputs:
 //! `../shared/golden/hort_tiny/`.
