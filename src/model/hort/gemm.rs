@@ -480,15 +480,7 @@ unsafe fn depth_major(m: usize, b: &PackedB, a_at: impl Fn(usize, usize) -> *con
         for jp in panels.clone() {
             let (j0, bp) = (jp * NR, &bf[jp * k * NR + pc * NR..][..kc * NR]);
             for r0 in (0..m).step_by(MR) {
-                let init = if pc > 0 {
-                    Init::Add
-                } else {
-                    match bias {
-                        Bias::None => Init::Zero,
-                        Bias::PerColumn(v) => Init::Columns(v[j0..].as_ptr()),
-                        Bias::PerRow(v) => Init::Rows(v[r0..].as_ptr()),
-                    }
-                };
+                let init = Init::at(pc, bias, r0, j0);
                 // SAFETY: as the function's contract.
                 unsafe {
                     let fin = if pc + kc >= k { fin.at(r0, j0) } else { NO_FIN };
@@ -546,15 +538,7 @@ unsafe fn columns(m: usize, a: &[f32], lda: usize, b: &PackedB, bias: Bias<'_>, 
                 for pi in 0..panels {
                     let r0 = ic + pi * MR;
                     let rows = MR.min(m - r0);
-                    let init = if pc > 0 {
-                        Init::Add
-                    } else {
-                        match bias {
-                            Bias::None => Init::Zero,
-                            Bias::PerColumn(v) => Init::Columns(v[j0..].as_ptr()),
-                            Bias::PerRow(v) => Init::Rows(v[r0..].as_ptr()),
-                        }
-                    };
+                    let init = Init::at(pc, bias, r0, j0);
                     // The residual joins at the last depth block.
                     // SAFETY: the tile (rows × cols at r0, j0) lies inside C
                     // (and inside R).
@@ -609,6 +593,21 @@ enum Init {
     Columns(*const f32),
     /// From the bias of each row (`rows` values).
     Rows(*const f32),
+}
+
+impl Init {
+    /// How the tile at (r0, j0) starts in the depth block from `pc`: from
+    /// C after the first block, else from the bias (or zero).
+    fn at(pc: usize, bias: Bias<'_>, r0: usize, j0: usize) -> Init {
+        if pc > 0 {
+            return Init::Add;
+        }
+        match bias {
+            Bias::None => Init::Zero,
+            Bias::PerColumn(v) => Init::Columns(v[j0..].as_ptr()),
+            Bias::PerRow(v) => Init::Rows(v[r0..].as_ptr()),
+        }
+    }
 }
 
 /// One `rows × cols` (≤ 14 × 32) tile of C over depth `kc`. A is stored
