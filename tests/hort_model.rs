@@ -201,6 +201,24 @@ fn random_tiny_model_has_the_official_shapes_and_is_deterministic() {
 }
 
 #[test]
+fn model_output_does_not_depend_on_the_thread_count() {
+    // Every product, kernel and the kNN sum each value in a fixed order
+    // whatever the threads: the same bits on 1 and 3 threads.
+    let cfg = HortConfig::tiny();
+    let model = Checkpoint::random(&cfg, 5).unwrap().build(&cfg).unwrap();
+    let input = synthetic_input(&cfg);
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| model.forward(&input, &mut Trace::off(), &mut StageTimes::default()).unwrap())
+    };
+    let (one, three) = (run(1), run(3));
+    let bits = |v: &[[f32; 3]]| v.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&one.pointclouds_up), bits(&three.pointclouds_up));
+    assert_eq!(bits(&one.pointclouds), bits(&three.pointclouds));
+    assert_eq!(one.objtrans.map(f32::to_bits), three.objtrans.map(f32::to_bits));
+}
+
+#[test]
 fn checkpoint_key_problems_are_listed() {
     let cfg = HortConfig::tiny();
     let mut ck = Checkpoint::random(&cfg, 3).unwrap();
