@@ -53,14 +53,14 @@ impl Dense {
         Ok(PackedB::new_transposed(&w, inp, out, inp).map(|w| Dense { w, b }))
     }
 
-    /// `y (rows × out) = x (rows × in) · Wᵀ + b` on the calling thread.
-    fn apply(&self, rows: usize, x: &[f32], y: &mut [f32]) {
-        gemm::matmul(rows, x, self.w.k(), &self.w, Bias::PerColumn(&self.b), y, self.w.n(), false);
-    }
-
-    fn apply_relu(&self, rows: usize, x: &[f32], y: &mut [f32]) {
-        self.apply(rows, x, y);
-        y[..rows * self.w.n()].iter_mut().for_each(|v| *v = v.max(0.0));
+    /// `y (rows × out) = x (rows × in) · Wᵀ + b`, then ReLU when `relu`
+    /// (applied by the product as it stores), on the calling thread.
+    fn apply(&self, rows: usize, x: &[f32], y: &mut [f32], relu: bool) {
+        let n = self.w.n();
+        assert!(y.len() >= rows * n, "output too short");
+        let epi = gemm::Epilogue { residual: None, relu };
+        // SAFETY: y holds rows × n values (checked above), borrowed mutably.
+        unsafe { gemm::matmul_epilogue_to(rows, x, self.w.k(), &self.w, Bias::PerColumn(&self.b), epi, y.as_mut_ptr(), n, false) };
     }
 }
 
@@ -143,8 +143,8 @@ impl LocalAttention {
             s.wide.resize(rows * w, 0.0);
             s.logits.resize(rows * d, 0.0);
             s.sums.resize(d, 0.0);
-            self.pos_0.apply_relu(rows, &s.rel, &mut s.hidden);
-            self.pos_3.apply(rows, &s.hidden, &mut s.pe);
+            self.pos_0.apply(rows, &s.rel, &mut s.hidden, true);
+            self.pos_3.apply(rows, &s.hidden, &mut s.pe, false);
             // (q_i − k_j) + pe, in the reference's order.
             for (r, &j) in nb.iter().enumerate() {
                 let (qi, kj) = (&q[(i0 + r / kk) * d..][..d], &k[j as usize * d..][..d]);
@@ -153,8 +153,8 @@ impl LocalAttention {
                     t[c] = (qi[c] - kj[c]) + pe[c];
                 }
             }
-            self.attn_0.apply_relu(rows, &s.logits_in, &mut s.wide);
-            self.attn_3.apply(rows, &s.wide, &mut s.logits);
+            self.attn_0.apply(rows, &s.logits_in, &mut s.wide, true);
+            self.attn_3.apply(rows, &s.wide, &mut s.logits, false);
             for (p, op) in o.chunks_mut(d).enumerate() {
                 let block = &mut s.logits[p * kk * d..][..kk * d];
                 super::kernels::exp_shifted_columns(block, d, kk, d, &mut s.sums);
