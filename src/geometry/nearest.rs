@@ -9,8 +9,10 @@
 //!    outside of the block, no point outside can be nearer: the answer is
 //!    exact. The cell width is the mean point spacing of the bounding box,
 //!    widened to 2.5 times the typical query distance when a probe of the
-//!    batch finds the queries up to four cells away from the points
-//!    (predictions scattered around a GT surface);
+//!    batch (an exhaustive search for 64 of its queries) finds the queries
+//!    up to four cells away from the points (predictions scattered around a
+//!    GT surface). A cell that holds many queries scans its block for
+//!    sixteen of them at once, one query per vector lane;
 //! 2. a query that its block does not settle keeps the nearest point found
 //!    there as an upper bound and scans, on its own, only the rows of cells
 //!    that lie closer than that bound ([`Grid::nearest_within`]: z layers and
@@ -42,8 +44,11 @@ const MAX_CELLS_PER_AXIS: usize = 512;
 /// instead of 2 halved the 1 cm case (23 → 12 ms) and changed nothing else.
 const WIDEN_FACTOR: f64 = 2.5;
 const WIDEN_UP_TO: f32 = 4.0;
-/// Queries probed to choose the cell width of a batch.
-const PROBES: usize = 256;
+/// Queries probed to choose the cell width of a batch (each by an
+/// exhaustive search over the indexed points). 32 probes misjudged the
+/// benchmark's median distance by 16% (1.65 vs 1.97 mm) and cost more in
+/// narrow cells than they saved; 64 came within 2%.
+const PROBES: usize = 64;
 
 /// `order` lists 0..keys.len() sorted (stably) by key; the items of key k are
 /// `order[starts[k]..starts[k + 1]]` (a counting sort).
@@ -66,6 +71,27 @@ fn bucket_order(keys: &[u32], n_keys: usize) -> (Vec<u32>, Vec<u32>) {
     starts.copy_within(0..n_keys, 1);
     starts[0] = 0;
     (starts, order)
+}
+
+/// The cell width used for width `h` over a box of extent `ext`: at least
+/// 1/512 of the largest extent (and 1 nm), in f32.
+fn cell_width(ext: [f64; 3], h: f64) -> f32 {
+    let max_ext = ext.iter().cloned().fold(0.0, f64::max);
+    h.max(max_ext / MAX_CELLS_PER_AXIS as f64).max(1e-9) as f32
+}
+
+/// Cells per axis for cells of width `h` over a box of extent `ext`.
+fn grid_dims(ext: [f64; 3], h: f32) -> [usize; 3] {
+    [0, 1, 2].map(|k| ((ext[k] / h as f64).floor() as usize + 1).min(MAX_CELLS_PER_AXIS + 1))
+}
+
+/// Whether scanning a block for `queries` queries at once, one per vector
+/// lane, beats scanning it once per query, for a block of `candidates`
+/// points. Cost model (cycles, AVX-512, measured on the object-metric
+/// benchmark): a lane scan costs about 6 per candidate plus 100, a
+/// per-query scan about 1/2 per candidate plus 60 per query.
+fn lanes_pay(queries: usize, candidates: usize) -> bool {
+    queries * (candidates + 120) > 12 * candidates + 200
 }
 
 /// The uniform grid: point coordinates (structure of arrays) sorted by cell,
@@ -102,33 +128,15 @@ struct Search {
 }
 
 impl Grid {
-    /// The grid with cells of about one point each over the bounding box
-    /// (surface samples fill few cells, with several points each).
-    fn with_spacing_cells(points: &[[f32; 3]]) -> Grid {
-        let mut lo = [f32::INFINITY; 3];
-        let mut hi = [f32::NEG_INFINITY; 3];
-        for p in points {
-            for k in 0..3 {
-                lo[k] = lo[k].min(p[k]);
-                hi[k] = hi[k].max(p[k]);
-            }
-        }
-        let ext: [f64; 3] = [0, 1, 2].map(|k| (hi[k] - lo[k]) as f64);
-        let floor = ext.iter().cloned().fold(0.0, f64::max) / MAX_CELLS_PER_AXIS as f64;
-        let volume: f64 = ext.iter().map(|e| e.max(floor)).product();
-        Grid::new(points, lo, ext, (volume / points.len() as f64).cbrt())
-    }
-
     /// The grid over the box `lo + [0, ext]` with cell width `h` (at least
     /// 1/512 of the largest extent).
     fn new(points: &[[f32; 3]], lo: [f32; 3], ext: [f64; 3], h: f64) -> Grid {
-        let max_ext = ext.iter().cloned().fold(0.0, f64::max);
-        let h = h.max(max_ext / MAX_CELLS_PER_AXIS as f64).max(1e-9) as f32;
-        let dims = [0, 1, 2].map(|k| ((ext[k] / h as f64).floor() as usize + 1).min(MAX_CELLS_PER_AXIS + 1));
+        let h = cell_width(ext, h);
+        let dims = grid_dims(ext, h);
         let scale = (0..3).map(|k| (lo[k].abs() as f64 + ext[k]) as f32).fold(0.0f32, f32::max);
         let margin = h * 1e-3 + scale * 8.0 * f32::EPSILON;
         let mut g = Grid { lo, h, inv_h: 1.0 / h, margin, dims, starts: Vec::new(), xs: Vec::new(), ys: Vec::new(), zs: Vec::new(), items: Vec::new() };
-        let keys: Vec<u32> = points.iter().map(|p| g.cell_index(g.cell(p)) as u32).collect();
+        let keys = g.cell_keys(points);
         let (starts, order) = bucket_order(&keys, dims[0] * dims[1] * dims[2]);
         g.starts = starts;
         // One pass over the (random-order) points fills all three arrays.
@@ -160,6 +168,25 @@ impl Grid {
         unsafe { t.to_int_unchecked::<u32>() as usize }
     }
 
+    /// `cell_index(cell(p))` of every point, sixteen at a time with AVX-512.
+    fn cell_keys(&self, points: &[[f32; 3]]) -> Vec<u32> {
+        let mut keys = Vec::with_capacity(points.len());
+        #[cfg(target_arch = "x86_64")]
+        if simd::has_avx512() {
+            let n = points.len() / 16 * 16;
+            let top = [0, 1, 2].map(|k| (self.dims[k] - 1) as f32);
+            // SAFETY: the CPU has AVX-512F; the kernel writes n keys into
+            // the capacity reserved above before the length covers them.
+            unsafe {
+                simd::cell_keys_avx512(&points[..n], self.lo, self.inv_h, top, [self.dims[0] as i32, self.dims[1] as i32], keys.as_mut_ptr());
+                keys.set_len(n);
+            }
+        }
+        let done = keys.len();
+        keys.extend(points[done..].iter().map(|p| self.cell_index(self.cell(p)) as u32));
+        keys
+    }
+
     fn cell_index(&self, c: [usize; 3]) -> usize {
         c[0] + self.dims[0] * (c[1] + self.dims[1] * c[2])
     }
@@ -186,26 +213,45 @@ impl Grid {
         guard - self.margin
     }
 
-    /// Gathers the points of a block into `out` (cleared first).
+    /// The block's faces as coordinates, `[lo x, lo y, lo z, hi x, hi y,
+    /// hi z]`, with −∞/+∞ for faces on the grid boundary (no points beyond
+    /// them): min over k of (q[k] − lo[k], hi[k] − q[k]), less the margin,
+    /// is [`Grid::guard`], computed with the same f32 operations.
+    fn faces(&self, lo_c: [usize; 3], hi_c: [usize; 3]) -> [f32; 6] {
+        let mut f = [f32::NEG_INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY, f32::INFINITY, f32::INFINITY, f32::INFINITY];
+        for k in 0..3 {
+            if lo_c[k] > 0 {
+                f[k] = self.lo[k] + lo_c[k] as f32 * self.h;
+            }
+            if hi_c[k] < self.dims[k] - 1 {
+                f[3 + k] = self.lo[k] + (hi_c[k] + 1) as f32 * self.h;
+            }
+        }
+        f
+    }
+
+    /// Gathers the points of a block of one ring (at most 3×3 rows of
+    /// cells) into `out` (cleared first).
     fn gather(&self, lo_c: [usize; 3], hi_c: [usize; 3], out: &mut Candidates) {
-        out.xs.clear();
-        out.ys.clear();
-        out.zs.clear();
+        let mut rows = [(0usize, 0usize); 9];
+        let mut n_rows = 0;
         for z in lo_c[2]..=hi_c[2] {
             for y in lo_c[1]..=hi_c[1] {
                 let row = self.cell_index([0, y, z]);
-                let (a, b) = (self.starts[row + lo_c[0]] as usize, self.starts[row + hi_c[0] + 1] as usize);
-                out.xs.extend_from_slice(&self.xs[a..b]);
-                out.ys.extend_from_slice(&self.ys[a..b]);
-                out.zs.extend_from_slice(&self.zs[a..b]);
+                rows[n_rows] = (self.starts[row + lo_c[0]] as usize, self.starts[row + hi_c[0] + 1] as usize);
+                n_rows += 1;
             }
         }
         // Padding at +∞ (never nearer than anything) makes the length a
         // multiple of 4, so the vector scan has no scalar tail.
-        while out.xs.len() % 4 != 0 {
-            out.xs.push(f32::INFINITY);
-            out.ys.push(f32::INFINITY);
-            out.zs.push(f32::INFINITY);
+        let padded = rows[..n_rows].iter().map(|(a, b)| b - a).sum::<usize>().div_ceil(4) * 4;
+        for (dst, src) in [(&mut out.xs, &self.xs), (&mut out.ys, &self.ys), (&mut out.zs, &self.zs)] {
+            dst.clear();
+            dst.reserve(padded);
+            for &(a, b) in &rows[..n_rows] {
+                extend_short(dst, &src[a..b]);
+            }
+            dst.resize(padded, f32::INFINITY);
         }
     }
 
@@ -328,18 +374,19 @@ impl Grid {
             (best_slot != usize::MAX && best < guard * guard).then(|| (self.items[best_slot], best))
         })
     }
-
-    /// The nearest-point distance of `q` if a block of 1 to 3 rings settles
-    /// it (used to probe a batch).
-    fn probe(&self, q: &[f32; 3]) -> Option<f32> {
-        self.nearest_in_rings(q, 1..=3).map(|(_, d2)| d2.sqrt())
-    }
 }
 
 /// A point cloud indexed for exact nearest-neighbour queries.
 pub struct CloudIndex {
     points: Vec<[f32; 3]>,
-    grid: Grid,
+    /// Bounding box corner and extent (m), and the mean point spacing over
+    /// the box: the default cell width.
+    lo: [f32; 3],
+    ext: [f64; 3],
+    spacing: f64,
+    /// The grid of default cells, built on first use: a batch that the
+    /// probe sends to wider cells never needs it.
+    grid: OnceLock<Grid>,
     tree: OnceLock<Tree>,
 }
 
@@ -348,13 +395,24 @@ impl CloudIndex {
     /// checks both before it gets here).
     pub fn build(points: Vec<[f32; 3]>) -> Self {
         assert!(!points.is_empty(), "CloudIndex needs at least one point");
-        let grid = Grid::with_spacing_cells(&points);
-        CloudIndex { points, grid, tree: OnceLock::new() }
+        let (lo, hi) = bounding_box(&points);
+        let ext: [f64; 3] = [0, 1, 2].map(|k| (hi[k] - lo[k]) as f64);
+        // Cells of about one point each over the bounding box (surface
+        // samples fill few cells, with several points each); a flat or
+        // thin box counts at least 1/512 of its largest extent per axis.
+        let floor = ext.iter().cloned().fold(0.0, f64::max) / MAX_CELLS_PER_AXIS as f64;
+        let volume: f64 = ext.iter().map(|e| e.max(floor)).product();
+        let spacing = (volume / points.len() as f64).cbrt();
+        CloudIndex { points, lo, ext, spacing, grid: OnceLock::new(), tree: OnceLock::new() }
     }
 
     /// The indexed points, in the order given.
     pub fn points(&self) -> &[[f32; 3]] {
         &self.points
+    }
+
+    fn default_grid(&self) -> &Grid {
+        self.grid.get_or_init(|| Grid::new(&self.points, self.lo, self.ext, self.spacing))
     }
 
     fn tree(&self) -> &Tree {
@@ -367,31 +425,57 @@ impl CloudIndex {
 
     /// A grid with wider cells for this batch when its queries lie at some
     /// distance from the points: if the median nearest-point distance m of
-    /// evenly spaced probe queries is between h/2 and [`WIDEN_UP_TO`]·h (h
-    /// the cell width), cells of width [`WIDEN_FACTOR`]·m settle most
-    /// queries in one block. Farther batches (whose probes mostly find
-    /// nothing within three rings) and nearer ones keep the default grid.
+    /// [`PROBES`] evenly spaced queries (found by exhaustive search) is
+    /// between h/2 and [`WIDEN_UP_TO`]·h (h the default cell width), cells
+    /// of width [`WIDEN_FACTOR`]·m settle most queries in one block. Farther
+    /// and nearer batches use the default grid.
     fn grid_for(&self, queries: &[[f32; 3]]) -> Option<Grid> {
         let step = (queries.len() / PROBES).max(1);
-        let mut d: Vec<f32> = queries.iter().step_by(step).map(|q| self.grid.probe(q).unwrap_or(f32::INFINITY)).collect();
+        let probes: Vec<[f32; 3]> = queries.iter().step_by(step).copied().collect();
+        let mut d = nearest_sq_exhaustive(&self.points, &probes);
         d.sort_by(f32::total_cmp);
-        let m = *d.get(d.len() / 2)?;
-        let h = self.grid.h;
+        let m = d.get(d.len() / 2)?.sqrt();
+        let h = cell_width(self.ext, self.spacing);
         if !(m > 0.5 * h && m <= WIDEN_UP_TO * h) {
             return None;
         }
-        let ext = [0, 1, 2].map(|k| self.grid.dims[k] as f64 * h as f64);
-        Some(Grid::new(&self.points, self.grid.lo, ext, WIDEN_FACTOR * m as f64))
+        // The wide grid covers the default grid's cells (its box rounded up
+        // to whole default cells).
+        let dims = grid_dims(self.ext, h);
+        let ext = [0, 1, 2].map(|k| dims[k] as f64 * h as f64);
+        Some(Grid::new(&self.points, self.lo, ext, WIDEN_FACTOR * m as f64))
     }
 
     /// For every query, the squared distance (m², f64) to its nearest indexed point.
     pub fn nearest_sq(&self, queries: &[[f32; 3]]) -> Vec<f64> {
+        self.nearest_sq_with(queries, true)
+    }
+
+    /// [`CloudIndex::nearest_sq`]; `lanes` allows the many-queries scan
+    /// ([`lanes_pay`]), which gives the same answers (tested).
+    fn nearest_sq_with(&self, queries: &[[f32; 3]], lanes: bool) -> Vec<f64> {
         let tuned = self.grid_for(queries);
-        let g = tuned.as_ref().unwrap_or(&self.grid);
-        let keys: Vec<u32> = queries.iter().map(|q| g.cell_index(g.cell(q)) as u32).collect();
+        let g = match &tuned {
+            Some(g) => g,
+            None => self.default_grid(),
+        };
+        let keys = g.cell_keys(queries);
         let (starts, order) = bucket_order(&keys, g.starts.len() - 1);
         let mut out = vec![0f64; queries.len()];
         let mut buf = Candidates::default();
+        // A query its block does not settle searches on from the nearest
+        // point found there. One whose block is empty tries the blocks of
+        // two and three rings; the kd-tree (built on first use, which costs
+        // more than all the rest) takes what is left.
+        let beyond = |q: &[f32; 3], bound: f32| -> [f32; 3] {
+            if bound.is_finite() {
+                return self.points[g.nearest_within(q, bound) as usize];
+            }
+            match g.nearest_in_rings(q, 2..=3) {
+                Some((i, _)) => self.points[i as usize],
+                None => self.points[self.tree_nearest(q)],
+            }
+        };
         for cell in 0..starts.len() - 1 {
             let group = &order[starts[cell] as usize..starts[cell + 1] as usize];
             if group.is_empty() {
@@ -400,25 +484,36 @@ impl CloudIndex {
             let c = [cell % g.dims[0], (cell / g.dims[0]) % g.dims[1], cell / (g.dims[0] * g.dims[1])];
             let (lo_c, hi_c) = g.block(c, 1);
             g.gather(lo_c, hi_c, &mut buf);
-            for &qi in group {
-                let q = &queries[qi as usize];
-                // A query its block does not settle searches on from the
-                // nearest point found there. One whose block is empty tries
-                // the blocks of two and three rings; the kd-tree (built on
-                // first use, which costs more than all the rest) takes what
-                // is left.
-                // (The settled point's coordinates come from the block
-                // buffer, already in cache: the same f32 values as
-                // `self.points[item]`.)
-                let p = match g.settle(&buf, q, lo_c, hi_c) {
-                    Ok(p) => p,
-                    Err(bound) if bound.is_finite() => self.points[g.nearest_within(q, bound) as usize],
-                    Err(_) => match g.nearest_in_rings(q, 2..=3) {
-                        Some((i, _)) => self.points[i as usize],
-                        None => self.points[self.tree_nearest(q)],
-                    },
-                };
-                out[qi as usize] = sq_dist_f64(q, &p);
+            // (A settled point's coordinates come from the block buffer,
+            // already in cache: the same f32 values as `self.points[item]`.)
+            for chunk in group.chunks(16) {
+                #[cfg(target_arch = "x86_64")]
+                if lanes && simd::has_avx512() && lanes_pay(chunk.len(), buf.xs.len()) {
+                    let mut qs = [[0f32; 16]; 3];
+                    for (l, &qi) in chunk.iter().enumerate() {
+                        for k in 0..3 {
+                            qs[k][l] = queries[qi as usize][k];
+                        }
+                    }
+                    // SAFETY: the CPU has AVX-512F (checked at run time).
+                    let (best, at, settled) = unsafe { simd::settle_lanes(&buf, &qs, chunk.len(), &g.faces(lo_c, hi_c), g.margin) };
+                    for (l, &qi) in chunk.iter().enumerate() {
+                        let q = &queries[qi as usize];
+                        let p = if settled & (1 << l) != 0 {
+                            let a = at[l] as usize;
+                            [buf.xs[a], buf.ys[a], buf.zs[a]]
+                        } else {
+                            beyond(q, best[l])
+                        };
+                        out[qi as usize] = sq_dist_f64(q, &p);
+                    }
+                    continue;
+                }
+                for &qi in chunk {
+                    let q = &queries[qi as usize];
+                    let p = g.settle(&buf, q, lo_c, hi_c).unwrap_or_else(|bound| beyond(q, bound));
+                    out[qi as usize] = sq_dist_f64(q, &p);
+                }
             }
         }
         out
@@ -533,6 +628,145 @@ mod simd {
         (best, if first < 0 || first == i32::MAX { usize::MAX } else { first as usize })
     }
 
+    /// Up to 16 queries (lanes `0..n` of `q`, by axis) against every
+    /// candidate of a block: per lane the least squared distance, its first
+    /// position (−1 if none), and the mask of lanes the block settles
+    /// (`best < guard²` with the guard of [`super::Grid::faces`], as
+    /// [`super::Grid::settle`] decides). Four accumulators (candidates
+    /// i mod 4) break the compare–select chain; merging them keeps the
+    /// least position among equal minima, so the answers are the per-query
+    /// scan's.
+    ///
+    /// # Safety
+    /// The CPU must have AVX-512F.
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn settle_lanes(c: &super::Candidates, q: &[[f32; 16]; 3], n: usize, faces: &[f32; 6], margin: f32) -> ([f32; 16], [i32; 16], u16) {
+        let (xs, ys, zs) = (&c.xs[..], &c.ys[..c.xs.len()], &c.zs[..c.xs.len()]);
+        // SAFETY: 16 floats per axis array.
+        let (qx, qy, qz) = unsafe { (_mm512_loadu_ps(q[0].as_ptr()), _mm512_loadu_ps(q[1].as_ptr()), _mm512_loadu_ps(q[2].as_ptr())) };
+        let d2 = |i: usize| {
+            let dx = _mm512_sub_ps(_mm512_set1_ps(xs[i]), qx);
+            let dy = _mm512_sub_ps(_mm512_set1_ps(ys[i]), qy);
+            let dz = _mm512_sub_ps(_mm512_set1_ps(zs[i]), qz);
+            _mm512_add_ps(_mm512_add_ps(_mm512_mul_ps(dx, dx), _mm512_mul_ps(dy, dy)), _mm512_mul_ps(dz, dz))
+        };
+        let mut m = [_mm512_set1_ps(f32::INFINITY); 4];
+        let mut at = [_mm512_set1_epi32(-1); 4];
+        let mut step = |k: usize, i: usize| {
+            let v = d2(i);
+            let better = _mm512_cmp_ps_mask::<_CMP_LT_OQ>(v, m[k]);
+            m[k] = _mm512_mask_mov_ps(m[k], better, v);
+            at[k] = _mm512_mask_mov_epi32(at[k], better, _mm512_set1_epi32(i as i32));
+        };
+        let mut i = 0;
+        while i + 4 <= xs.len() {
+            step(0, i);
+            step(1, i + 1);
+            step(2, i + 2);
+            step(3, i + 3);
+            i += 4;
+        }
+        // (Gathered blocks are padded to a multiple of 4; a tail, if any,
+        // goes to the first accumulator, which keeps its first minimum.)
+        while i < xs.len() {
+            step(0, i);
+            i += 1;
+        }
+        // −1 (nothing found) is the greatest position as unsigned.
+        let merge = |(ma, aa): (__m512, __m512i), (mb, ab): (__m512, __m512i)| {
+            let take = _mm512_cmp_ps_mask::<_CMP_LT_OQ>(mb, ma) | (_mm512_cmp_ps_mask::<_CMP_EQ_OQ>(mb, ma) & _mm512_cmplt_epu32_mask(ab, aa));
+            (_mm512_mask_mov_ps(ma, take, mb), _mm512_mask_mov_epi32(aa, take, ab))
+        };
+        let (m, at) = merge(merge((m[0], at[0]), (m[1], at[1])), merge((m[2], at[2]), (m[3], at[3])));
+        let face = |k: usize| _mm512_set1_ps(faces[k]);
+        let min = |a: __m512, b: __m512| _mm512_min_ps(a, b);
+        let guard = min(
+            min(min(_mm512_sub_ps(qx, face(0)), _mm512_sub_ps(face(3), qx)), min(_mm512_sub_ps(qy, face(1)), _mm512_sub_ps(face(4), qy))),
+            min(_mm512_sub_ps(qz, face(2)), _mm512_sub_ps(face(5), qz)),
+        );
+        let guard = _mm512_sub_ps(guard, _mm512_set1_ps(margin));
+        let lanes = ((1u32 << n) - 1) as u16;
+        let found = _mm512_cmpge_epi32_mask(at, _mm512_setzero_si512());
+        let positive = _mm512_cmp_ps_mask::<_CMP_GT_OQ>(guard, _mm512_setzero_ps());
+        let inside = _mm512_cmp_ps_mask::<_CMP_LT_OQ>(m, _mm512_mul_ps(guard, guard));
+        let (mut best, mut first) = ([0f32; 16], [0i32; 16]);
+        // SAFETY: 16 lanes into 16-element arrays.
+        unsafe {
+            _mm512_storeu_ps(best.as_mut_ptr(), m);
+            _mm512_storeu_epi32(first.as_mut_ptr(), at);
+        }
+        (best, first, lanes & found & positive & inside)
+    }
+
+    /// Per lane, the least squared distance from query lane l (of `q`, by
+    /// axis) to the points.
+    ///
+    /// # Safety
+    /// The CPU must have AVX-512F.
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn min_sq_lanes(points: &[[f32; 3]], q: &[[f32; 16]; 3]) -> [f32; 16] {
+        // SAFETY: 16 floats per axis array.
+        let (qx, qy, qz) = unsafe { (_mm512_loadu_ps(q[0].as_ptr()), _mm512_loadu_ps(q[1].as_ptr()), _mm512_loadu_ps(q[2].as_ptr())) };
+        let d2 = |p: &[f32; 3]| {
+            let dx = _mm512_sub_ps(_mm512_set1_ps(p[0]), qx);
+            let dy = _mm512_sub_ps(_mm512_set1_ps(p[1]), qy);
+            let dz = _mm512_sub_ps(_mm512_set1_ps(p[2]), qz);
+            _mm512_add_ps(_mm512_add_ps(_mm512_mul_ps(dx, dx), _mm512_mul_ps(dy, dy)), _mm512_mul_ps(dz, dz))
+        };
+        let mut m = [_mm512_set1_ps(f32::INFINITY); 4];
+        let mut chunks = points.chunks_exact(4);
+        for c in &mut chunks {
+            for k in 0..4 {
+                m[k] = _mm512_min_ps(m[k], d2(&c[k]));
+            }
+        }
+        for p in chunks.remainder() {
+            m[0] = _mm512_min_ps(m[0], d2(p));
+        }
+        let mut out = [0f32; 16];
+        // SAFETY: 16 lanes into a 16-element array.
+        unsafe { _mm512_storeu_ps(out.as_mut_ptr(), _mm512_min_ps(_mm512_min_ps(m[0], m[1]), _mm512_min_ps(m[2], m[3]))) };
+        out
+    }
+
+    /// `cell_index(cell(p))` of each point (a multiple of 16 of them), with
+    /// the f32 operations of `Grid::axis_cell`: (v − lo)·inv_h clamped to
+    /// [0, top] and truncated. `top[k]` is dims[k] − 1; `dims` the first two
+    /// axes' cell counts.
+    ///
+    /// # Safety
+    /// The CPU must have AVX-512F; `out` must have room for `points.len()` keys.
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn cell_keys_avx512(points: &[[f32; 3]], lo: [f32; 3], inv_h: f32, top: [f32; 3], dims: [i32; 2], out: *mut u32) {
+        let stride = _mm512_setr_epi32(0, 3, 6, 9, 12, 15, 18, 21, 24, 27, 30, 33, 36, 39, 42, 45);
+        let inv = _mm512_set1_ps(inv_h);
+        let (d0, d1) = (_mm512_set1_epi32(dims[0]), _mm512_set1_epi32(dims[1]));
+        for (c, chunk) in points.chunks_exact(16).enumerate() {
+            let base = chunk.as_ptr() as *const f32;
+            let axis = |k: usize| {
+                // SAFETY: lane l reads float 3l + k < 48 of this chunk.
+                let v = unsafe { _mm512_i32gather_ps::<4>(stride, base.add(k)) };
+                let t = _mm512_mul_ps(_mm512_sub_ps(v, _mm512_set1_ps(lo[k])), inv);
+                _mm512_cvttps_epi32(_mm512_min_ps(_mm512_max_ps(t, _mm512_setzero_ps()), _mm512_set1_ps(top[k])))
+            };
+            let key = _mm512_add_epi32(axis(0), _mm512_mullo_epi32(d0, _mm512_add_epi32(axis(1), _mm512_mullo_epi32(d1, axis(2)))));
+            // SAFETY: keys 16c..16c + 16 lie in the room of `out`.
+            unsafe { _mm512_storeu_epi32(out.add(16 * c) as *mut i32, key) };
+        }
+    }
+
+    /// Copies `src` (at most 16 floats) to `dst` by one masked move.
+    ///
+    /// # Safety
+    /// The CPU must have AVX-512F; `dst` must have room for `src.len()` floats.
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn copy_up_to_16(dst: *mut f32, src: &[f32]) {
+        debug_assert!(src.len() <= 16);
+        let k: __mmask16 = ((1u32 << src.len()) - 1) as u16;
+        // SAFETY: the mask covers src.len() floats of both.
+        unsafe { _mm512_mask_storeu_ps(dst, k, _mm512_maskz_loadu_ps(k, src.as_ptr())) };
+    }
+
     /// The minimum over the first multiple-of-4 candidates: (value, first
     /// position, number of candidates covered).
     #[inline]
@@ -575,6 +809,84 @@ mod simd {
             (best, if at == i32::MAX { usize::MAX } else { at as usize }, n)
         }
     }
+}
+
+/// For each query, the least squared f32 distance to the points, by
+/// exhaustive search (the probe of a batch): sixteen queries at a time with
+/// AVX-512, else one by one; both compute ((dx·dx + dy·dy) + dz·dz) in f32,
+/// so they give the same minima.
+fn nearest_sq_exhaustive(points: &[[f32; 3]], queries: &[[f32; 3]]) -> Vec<f32> {
+    #[cfg(target_arch = "x86_64")]
+    if simd::has_avx512() {
+        let mut out = Vec::with_capacity(queries.len());
+        for chunk in queries.chunks(16) {
+            let mut qs = [[0f32; 16]; 3];
+            for (l, q) in chunk.iter().enumerate() {
+                for k in 0..3 {
+                    qs[k][l] = q[k];
+                }
+            }
+            // SAFETY: the CPU has AVX-512F (checked at run time).
+            let m = unsafe { simd::min_sq_lanes(points, &qs) };
+            out.extend_from_slice(&m[..chunk.len()]);
+        }
+        return out;
+    }
+    queries
+        .iter()
+        .map(|q| {
+            points.iter().fold(f32::INFINITY, |m, p| {
+                let (dx, dy, dz) = (p[0] - q[0], p[1] - q[1], p[2] - q[2]);
+                m.min(dx * dx + dy * dy + dz * dz)
+            })
+        })
+        .collect()
+}
+
+/// The least and greatest coordinate along each axis of finite points.
+/// Sixteen points (48 floats) at a time into 48 independent lanes (lane j
+/// holds axis j mod 3), which the compiler keeps in vector registers.
+fn bounding_box(points: &[[f32; 3]]) -> ([f32; 3], [f32; 3]) {
+    let mut lo = [f32::INFINITY; 48];
+    let mut hi = [f32::NEG_INFINITY; 48];
+    let chunks = points.chunks_exact(16);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for (j, &v) in c.as_flattened().iter().enumerate() {
+            lo[j] = if v < lo[j] { v } else { lo[j] };
+            hi[j] = if v > hi[j] { v } else { hi[j] };
+        }
+    }
+    let (mut l, mut h) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+    for j in 0..48 {
+        l[j % 3] = l[j % 3].min(lo[j]);
+        h[j % 3] = h[j % 3].max(hi[j]);
+    }
+    for p in rest {
+        for k in 0..3 {
+            l[k] = l[k].min(p[k]);
+            h[k] = h[k].max(p[k]);
+        }
+    }
+    (l, h)
+}
+
+/// `dst.extend_from_slice(src)` where `dst` has room: a row of at most 16
+/// floats by one masked vector move (the rows of a block are short, and a
+/// call to memcpy per row cost more than the copy).
+#[inline]
+fn extend_short(dst: &mut Vec<f32>, src: &[f32]) {
+    #[cfg(target_arch = "x86_64")]
+    if src.len() <= 16 && dst.capacity() - dst.len() >= src.len() && simd::has_avx512() {
+        // SAFETY: the CPU has AVX-512F; the room is checked; the floats
+        // are written before the length covers them.
+        unsafe {
+            simd::copy_up_to_16(dst.as_mut_ptr().add(dst.len()), src);
+            dst.set_len(dst.len() + src.len());
+        }
+        return;
+    }
+    dst.extend_from_slice(src);
 }
 
 /// ‖a − b‖² in f64.
@@ -654,7 +966,7 @@ mod tests {
         let idx = CloudIndex::build(plane.clone());
         let want = brute_force_nearest_sq(&plane, &q);
         assert_close(&idx.nearest_sq(&q), &want);
-        let g = &idx.grid;
+        let g = idx.default_grid();
         for (qi, p) in q.iter().enumerate() {
             let item = g.nearest_within(p, 1.0) as usize;
             let got = sq_dist_f64(p, &plane[item]);
@@ -681,6 +993,108 @@ mod tests {
                 }
                 assert_eq!(scan_min(&xs, &ys, &zs, &q), want, "n {n}");
                 assert_eq!(scan_min_baseline(&xs, &ys, &zs, &q), want, "n {n} (SSE2)");
+            }
+        }
+    }
+
+    #[test]
+    fn lane_scan_equals_per_query_scan() {
+        // Blocks with duplicated points (exact ties, where the first
+        // position must win), of lengths around the unrolling, against
+        // 1 to 16 queries inside and outside a block.
+        if !simd::has_avx512() {
+            eprintln!("skipped: this CPU has no AVX-512F (the lane scan is not used here)");
+            return;
+        }
+        let mut rng = Rng::new(23);
+        let plane: Vec<[f32; 3]> = (0..400).map(|i| [(i % 20) as f32 * 1e-3, (i / 20) as f32 * 1e-3, 0.5]).collect();
+        let g = Grid::new(&plane, [0.0, 0.0, 0.5], [0.019, 0.019, 0.0], 2e-3);
+        for n in [0usize, 1, 3, 4, 5, 8, 17, 40] {
+            let pts = cloud(&mut rng, n, 0.004);
+            let pts: Vec<[f32; 3]> = pts.iter().chain(pts.iter()).map(|p| [p[0] + 0.01, p[1] + 0.01, p[2]]).collect();
+            let mut c = Candidates::default();
+            (c.xs, c.ys, c.zs) = (pts.iter().map(|p| p[0]).collect(), pts.iter().map(|p| p[1]).collect(), pts.iter().map(|p| p[2]).collect());
+            let (lo_c, hi_c) = g.block([5, 5, 0], 1);
+            for lanes in [1usize, 7, 16] {
+                let qs_list: Vec<[f32; 3]> = cloud(&mut rng, lanes, 0.003).into_iter().map(|p| [p[0] + 0.011, p[1] + 0.011, p[2]]).collect();
+                let mut qs = [[0f32; 16]; 3];
+                for (l, q) in qs_list.iter().enumerate() {
+                    for k in 0..3 {
+                        qs[k][l] = q[k];
+                    }
+                }
+                let (best, at, settled) = unsafe { simd::settle_lanes(&c, &qs, lanes, &g.faces(lo_c, hi_c), g.margin) };
+                for (l, q) in qs_list.iter().enumerate() {
+                    let (v, i) = scan_min(&c.xs, &c.ys, &c.zs, q);
+                    assert_eq!((best[l], at[l]), (v, if i == usize::MAX { -1 } else { i as i32 }), "n {n}, lane {l}");
+                    assert_eq!(settled & (1 << l) != 0, g.settle(&c, q, lo_c, hi_c).is_ok(), "n {n}, lane {l}");
+                }
+                assert_eq!((settled as u32) >> lanes, 0, "lanes beyond n are never settled");
+            }
+        }
+        // A query whose nearest point lies inside its guard but within the
+        // rounding margin of it is not settled (the margin applies).
+        let (lo_c, hi_c) = g.block([5, 5, 0], 1);
+        let f = g.faces(lo_c, hi_c);
+        let t = 0.5 * g.h;
+        let q = [f[0] + t, 0.5 * (f[1] + f[4]), 0.5];
+        let d = t - 0.5 * g.margin;
+        let c = Candidates { xs: vec![q[0]; 4], ys: vec![q[1] + d; 4], zs: vec![q[2]; 4] };
+        let mut qs = [[0f32; 16]; 3];
+        for k in 0..3 {
+            qs[k][0] = q[k];
+        }
+        let (_, _, settled) = unsafe { simd::settle_lanes(&c, &qs, 1, &f, g.margin) };
+        assert!(g.settle(&c, &q, lo_c, hi_c).is_err());
+        assert_eq!(settled, 0);
+    }
+
+    #[test]
+    fn lanes_give_the_per_query_answers() {
+        // Many queries per cell (the lane path) near a noisy surface, with
+        // outliers that go beyond their blocks: the same bits both ways, and
+        // the brute-force distances.
+        let mut rng = Rng::new(29);
+        let pts = surface(&mut rng, 1500, 0.002);
+        let q = surface(&mut rng, 20_000, 0.004);
+        let idx = CloudIndex::build(pts.clone());
+        let with = idx.nearest_sq_with(&q, true);
+        let without = idx.nearest_sq_with(&q, false);
+        assert!(with.iter().zip(&without).all(|(a, b)| a.to_bits() == b.to_bits()));
+        assert_close(&with, &brute_force_nearest_sq(&pts, &q));
+    }
+
+    #[test]
+    fn vector_helpers_equal_their_scalar_forms() {
+        let mut rng = Rng::new(31);
+        let g = Grid::new(&cloud(&mut rng, 500, 0.02), [-0.03, -0.03, 0.47], [0.06, 0.06, 0.06], 4e-3);
+        for n in [1usize, 2, 15, 16, 17, 33, 48, 100] {
+            // Points inside and far outside the grid (clamped cells).
+            let pts = cloud(&mut rng, n, 0.05);
+            let want: Vec<u32> = pts.iter().map(|p| g.cell_index(g.cell(p)) as u32).collect();
+            assert_eq!(g.cell_keys(&pts), want, "keys, n {n}");
+            let (lo, hi) = bounding_box(&pts);
+            for k in 0..3 {
+                assert_eq!(lo[k], pts.iter().map(|p| p[k]).fold(f32::INFINITY, f32::min));
+                assert_eq!(hi[k], pts.iter().map(|p| p[k]).fold(f32::NEG_INFINITY, f32::max));
+            }
+            let queries = cloud(&mut rng, n.min(40), 0.05);
+            let want: Vec<f32> = queries
+                .iter()
+                .map(|q| {
+                    pts.iter().fold(f32::INFINITY, |m, p| {
+                        let (dx, dy, dz) = (p[0] - q[0], p[1] - q[1], p[2] - q[2]);
+                        m.min(dx * dx + dy * dy + dz * dz)
+                    })
+                })
+                .collect();
+            assert_eq!(nearest_sq_exhaustive(&pts, &queries), want, "probe, n {n}");
+            let src: Vec<f32> = pts.iter().map(|p| p[0]).collect();
+            for len in [0, 1, n.min(16), n.min(17)] {
+                let mut dst = Vec::with_capacity(40);
+                dst.push(-1.0);
+                extend_short(&mut dst, &src[..len]);
+                assert_eq!(dst[1..], src[..len]);
             }
         }
     }
