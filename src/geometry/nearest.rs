@@ -196,27 +196,19 @@ impl Grid {
         ([0, 1, 2].map(|k| c[k].saturating_sub(r)), [0, 1, 2].map(|k| (c[k] + r).min(self.dims[k] - 1)))
     }
 
-    /// The distance from `q` to the nearest face of the block that has cells
-    /// beyond it (faces on the grid boundary have no points beyond), less a
-    /// margin for f32 rounding (the grid's `margin`).
+    /// The distance from `q` to the nearest face of the block (given by
+    /// [`Grid::faces`]) that has cells beyond it (faces on the grid boundary
+    /// have no points beyond, and lie at ∞), less a margin for f32 rounding
+    /// (the grid's `margin`).
     #[inline]
-    fn guard(&self, q: &[f32; 3], lo_c: [usize; 3], hi_c: [usize; 3]) -> f32 {
-        let mut guard = f32::INFINITY;
-        for k in 0..3 {
-            if lo_c[k] > 0 {
-                guard = guard.min(q[k] - (self.lo[k] + lo_c[k] as f32 * self.h));
-            }
-            if hi_c[k] < self.dims[k] - 1 {
-                guard = guard.min(self.lo[k] + (hi_c[k] + 1) as f32 * self.h - q[k]);
-            }
-        }
-        guard - self.margin
+    fn guard(&self, q: &[f32; 3], faces: &[f32; 6]) -> f32 {
+        let d = |k: usize| (q[k] - faces[k]).min(faces[3 + k] - q[k]);
+        d(0).min(d(1)).min(d(2)) - self.margin
     }
 
     /// The block's faces as coordinates, `[lo x, lo y, lo z, hi x, hi y,
     /// hi z]`, with −∞/+∞ for faces on the grid boundary (no points beyond
-    /// them): min over k of (q[k] − lo[k], hi[k] − q[k]), less the margin,
-    /// is [`Grid::guard`], computed with the same f32 operations.
+    /// them), for [`Grid::guard`].
     fn faces(&self, lo_c: [usize; 3], hi_c: [usize; 3]) -> [f32; 6] {
         let mut f = [f32::NEG_INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY, f32::INFINITY, f32::INFINITY, f32::INFINITY];
         for k in 0..3 {
@@ -255,13 +247,13 @@ impl Grid {
         }
     }
 
-    /// The point nearest to `q` among the candidates (the block
-    /// `lo_c..=hi_c`), as its coordinates: `Ok` if it is provably the
+    /// The point nearest to `q` among the candidates (the block with
+    /// `faces`), as its coordinates: `Ok` if it is provably the
     /// nearest of all points, else `Err` with its squared distance, an upper
     /// bound for the search beyond the block (∞ when the block is empty).
     #[inline]
-    fn settle(&self, c: &Candidates, q: &[f32; 3], lo_c: [usize; 3], hi_c: [usize; 3]) -> Result<[f32; 3], f32> {
-        let guard = self.guard(q, lo_c, hi_c);
+    fn settle(&self, c: &Candidates, q: &[f32; 3], faces: &[f32; 6]) -> Result<[f32; 3], f32> {
+        let guard = self.guard(q, faces);
         let (best, at) = scan_min(&c.xs, &c.ys, &c.zs, q);
         if at != usize::MAX && guard > 0.0 && best < guard * guard { Ok([c.xs[at], c.ys[at], c.zs[at]]) } else { Err(best) }
     }
@@ -354,7 +346,7 @@ impl Grid {
         let c = self.cell(q);
         rings.into_iter().find_map(|r| {
             let (lo_c, hi_c) = self.block(c, r);
-            let guard = self.guard(q, lo_c, hi_c);
+            let guard = self.guard(q, &self.faces(lo_c, hi_c));
             if guard <= 0.0 {
                 return None;
             }
@@ -484,6 +476,7 @@ impl CloudIndex {
             let c = [cell % g.dims[0], (cell / g.dims[0]) % g.dims[1], cell / (g.dims[0] * g.dims[1])];
             let (lo_c, hi_c) = g.block(c, 1);
             g.gather(lo_c, hi_c, &mut buf);
+            let faces = g.faces(lo_c, hi_c);
             // (A settled point's coordinates come from the block buffer,
             // already in cache: the same f32 values as `self.points[item]`.)
             for chunk in group.chunks(16) {
@@ -496,7 +489,7 @@ impl CloudIndex {
                         }
                     }
                     // SAFETY: the CPU has AVX-512F (checked at run time).
-                    let (best, at, settled) = unsafe { simd::settle_lanes(&buf, &qs, chunk.len(), &g.faces(lo_c, hi_c), g.margin) };
+                    let (best, at, settled) = unsafe { simd::settle_lanes(&buf, &qs, chunk.len(), &faces, g.margin) };
                     for (l, &qi) in chunk.iter().enumerate() {
                         let q = &queries[qi as usize];
                         let p = if settled & (1 << l) != 0 {
@@ -511,7 +504,7 @@ impl CloudIndex {
                 }
                 for &qi in chunk {
                     let q = &queries[qi as usize];
-                    let p = g.settle(&buf, q, lo_c, hi_c).unwrap_or_else(|bound| beyond(q, bound));
+                    let p = g.settle(&buf, q, &faces).unwrap_or_else(|bound| beyond(q, bound));
                     out[qi as usize] = sq_dist_f64(q, &p);
                 }
             }
@@ -562,16 +555,23 @@ fn scan_min_baseline(xs: &[f32], ys: &[f32], zs: &[f32], q: &[f32; 3]) -> (f32, 
 #[cfg(target_arch = "x86_64")]
 mod simd {
     //! Vector scans: SSE2 (part of every x86-64 CPU), four candidates at a
-    //! time, and AVX-512F, sixteen at a time with a masked tail, chosen at
-    //! run time. Both compute each lane as the scalar code does (no fused
-    //! multiply-add), so every path gives the same distances and the same
-    //! first minimum.
+    //! time, and AVX-512F, sixteen at a time with a masked tail (or sixteen
+    //! queries at a time, one per lane), chosen at run time; with AVX-512F
+    //! also the cell keys and the short row copies. Every path computes each
+    //! distance as the scalar code does, ((dx·dx + dy·dy) + dz·dz) in f32
+    //! with no fused multiply-add, so all give the same distances and the
+    //! same first minimum: results do not depend on the CPU. (Fused
+    //! multiply-adds in the AVX-512 kernels measured 6% faster on the
+    //! object-metric benchmark and would give up that identity.)
     use std::arch::x86_64::*;
 
-    /// Whether this CPU has AVX-512F (std caches the detection).
+    /// Whether this CPU has AVX-512F and the environment variable
+    /// `HORTBENCH_NO_AVX512` is not set (it forces the portable paths, as
+    /// for the model's kernels). Decided once.
     #[inline]
     pub(super) fn has_avx512() -> bool {
-        std::arch::is_x86_feature_detected!("avx512f")
+        static ON: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+        *ON.get_or_init(|| std::arch::is_x86_feature_detected!("avx512f") && std::env::var_os("HORTBENCH_NO_AVX512").is_none())
     }
 
     /// The least value and its first position over all candidates
@@ -1003,7 +1003,7 @@ mod tests {
         // position must win), of lengths around the unrolling, against
         // 1 to 16 queries inside and outside a block.
         if !simd::has_avx512() {
-            eprintln!("skipped: this CPU has no AVX-512F (the lane scan is not used here)");
+            eprintln!("skipped: AVX-512F absent or disabled by HORTBENCH_NO_AVX512 (the lane scan is not used)");
             return;
         }
         let mut rng = Rng::new(23);
@@ -1027,7 +1027,7 @@ mod tests {
                 for (l, q) in qs_list.iter().enumerate() {
                     let (v, i) = scan_min(&c.xs, &c.ys, &c.zs, q);
                     assert_eq!((best[l], at[l]), (v, if i == usize::MAX { -1 } else { i as i32 }), "n {n}, lane {l}");
-                    assert_eq!(settled & (1 << l) != 0, g.settle(&c, q, lo_c, hi_c).is_ok(), "n {n}, lane {l}");
+                    assert_eq!(settled & (1 << l) != 0, g.settle(&c, q, &g.faces(lo_c, hi_c)).is_ok(), "n {n}, lane {l}");
                 }
                 assert_eq!((settled as u32) >> lanes, 0, "lanes beyond n are never settled");
             }
@@ -1045,7 +1045,7 @@ mod tests {
             qs[k][0] = q[k];
         }
         let (_, _, settled) = unsafe { simd::settle_lanes(&c, &qs, 1, &f, g.margin) };
-        assert!(g.settle(&c, &q, lo_c, hi_c).is_err());
+        assert!(g.settle(&c, &q, &f).is_err());
         assert_eq!(settled, 0);
     }
 
