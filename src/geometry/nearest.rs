@@ -729,6 +729,31 @@ mod simd {
         out
     }
 
+    /// [`min_sq_lanes`] in SSE2: the 16 queries as four vectors of four.
+    #[inline]
+    pub(super) fn min_sq_lanes_sse2(points: &[[f32; 3]], q: &[[f32; 16]; 3]) -> [f32; 16] {
+        // SAFETY: SSE2 is part of the x86-64 baseline; every load reads 4
+        // floats at 4v < 16 of a 16-element array.
+        unsafe {
+            let load = |k: usize, v: usize| _mm_loadu_ps(q[k].as_ptr().add(4 * v));
+            let qv: [[__m128; 3]; 4] = [0, 1, 2, 3].map(|v| [load(0, v), load(1, v), load(2, v)]);
+            let mut m = [_mm_set1_ps(f32::INFINITY); 4];
+            for p in points {
+                let (x, y, z) = (_mm_set1_ps(p[0]), _mm_set1_ps(p[1]), _mm_set1_ps(p[2]));
+                for v in 0..4 {
+                    let (dx, dy, dz) = (_mm_sub_ps(x, qv[v][0]), _mm_sub_ps(y, qv[v][1]), _mm_sub_ps(z, qv[v][2]));
+                    let d = _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
+                    m[v] = _mm_min_ps(m[v], d);
+                }
+            }
+            let mut out = [0f32; 16];
+            for v in 0..4 {
+                _mm_storeu_ps(out.as_mut_ptr().add(4 * v), m[v]);
+            }
+            out
+        }
+    }
+
     /// `cell_index(cell(p))` of each point (a multiple of 16 of them), with
     /// the f32 operations of `Grid::axis_cell`: (v − lo)·inv_h clamped to
     /// [0, top] and truncated. `top[k]` is dims[k] − 1; `dims` the first two
@@ -812,12 +837,12 @@ mod simd {
 }
 
 /// For each query, the least squared f32 distance to the points, by
-/// exhaustive search (the probe of a batch): sixteen queries at a time with
-/// AVX-512, else one by one; both compute ((dx·dx + dy·dy) + dz·dz) in f32,
-/// so they give the same minima.
+/// exhaustive search (the probe of a batch): sixteen queries at a time, in
+/// AVX-512 or SSE2 lanes; every path computes ((dx·dx + dy·dy) + dz·dz) in
+/// f32, so they give the same minima.
 fn nearest_sq_exhaustive(points: &[[f32; 3]], queries: &[[f32; 3]]) -> Vec<f32> {
     #[cfg(target_arch = "x86_64")]
-    if simd::has_avx512() {
+    {
         let mut out = Vec::with_capacity(queries.len());
         for chunk in queries.chunks(16) {
             let mut qs = [[0f32; 16]; 3];
@@ -826,12 +851,17 @@ fn nearest_sq_exhaustive(points: &[[f32; 3]], queries: &[[f32; 3]]) -> Vec<f32> 
                     qs[k][l] = q[k];
                 }
             }
-            // SAFETY: the CPU has AVX-512F (checked at run time).
-            let m = unsafe { simd::min_sq_lanes(points, &qs) };
+            let m = if simd::has_avx512() {
+                // SAFETY: the CPU has AVX-512F (checked at run time).
+                unsafe { simd::min_sq_lanes(points, &qs) }
+            } else {
+                simd::min_sq_lanes_sse2(points, &qs)
+            };
             out.extend_from_slice(&m[..chunk.len()]);
         }
-        return out;
+        out
     }
+    #[cfg(not(target_arch = "x86_64"))]
     queries
         .iter()
         .map(|q| {
@@ -1089,6 +1119,15 @@ mod tests {
                 })
                 .collect();
             assert_eq!(nearest_sq_exhaustive(&pts, &queries), want, "probe, n {n}");
+            // The SSE2 lanes, whichever path this CPU takes.
+            let mut qs = [[0f32; 16]; 3];
+            for (l, q) in queries.iter().take(16).enumerate() {
+                for k in 0..3 {
+                    qs[k][l] = q[k];
+                }
+            }
+            let sse2 = simd::min_sq_lanes_sse2(&pts, &qs);
+            assert_eq!(sse2[..queries.len().min(16)], want[..queries.len().min(16)], "SSE2 probe, n {n}");
             let src: Vec<f32> = pts.iter().map(|p| p[0]).collect();
             for len in [0, 1, n.min(16), n.min(17)] {
                 let mut dst = Vec::with_capacity(40);
