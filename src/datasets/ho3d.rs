@@ -129,7 +129,8 @@ pub fn load_raw(root: &Path, ids: Option<Vec<String>>, frame_list_file: Option<&
     })
 }
 
-/// The record of frame `name` (`evaluation-<SEQ>-<NNNN>`) with annotation id `id`.
+/// The record of frame `name` (`evaluation-<SEQ>-<NNNN>`) with annotation id `id`;
+/// `verts_gl` must be MANO's 778 vertices.
 pub fn record(root: &Path, id: &str, name: &str, joints_gl: &[Vec3], verts_gl: &[Vec3]) -> Result<Record> {
     let mut parts = name.splitn(3, '-');
     let (subset, seq, frame) = match (parts.next(), parts.next(), parts.next()) {
@@ -152,7 +153,7 @@ pub fn record(root: &Path, id: &str, name: &str, joints_gl: &[Vec3], verts_gl: &
     let obj_transform = rigid(&r, t);
     let joints: Vec<Vec3> = MANO_TO_HORT.iter().map(|&j| gl_to_cv(joints_gl[j])).collect();
     let verts: Vec<Vec3> = verts_gl.iter().map(|&v| gl_to_cv(v)).collect();
-    let palm = [(verts[95][0] + verts[22][0]) / 2.0, (verts[95][1] + verts[22][1]) / 2.0, (verts[95][2] + verts[22][2]) / 2.0];
+    let palm = crate::model::mano::palm(&verts).expect("MANO's 778 vertices (the caller's `points` checked them)");
     let intrinsics = [k[0], k[4], k[2], k[5]];
     let pix = |p: Vec3| [p[0] / (p[2] + 1e-8) * k[0] + k[2], p[1] / (p[2] + 1e-8) * k[4] + k[5]];
     let mut pts: Vec<[f64; 2]> = corners.chunks_exact(3).map(|c| pix(gl_to_cv([c[0], c[1], c[2]]))).collect();

@@ -91,10 +91,7 @@ pub fn record(root: &Path, id: &str) -> Result<Record> {
     let joints = points(&meta, &file, "coords_3d", 21)?;
     let r3: Mat3 = std::array::from_fn(|i| std::array::from_fn(|j| affine[i][j]));
     let obj_transform = gl_to_cv_transform(&rigid(&polar_rotation(&r3), [affine[0][3], affine[1][3], affine[2][3]]));
-    let palm = {
-        let (p, q) = (verts[95], verts[22]);
-        [(p[0] + q[0]) / 2.0, (p[1] + q[1]) / 2.0, (p[2] + q[2]) / 2.0]
-    };
+    let palm = crate::model::mano::palm(&verts).expect("`points` checked the 778 vertices");
     Ok(Record {
         id: id.to_string(),
         ann_id: id.to_string(),
