@@ -87,9 +87,12 @@ fn grid_dims(ext: [f64; 3], h: f32) -> [usize; 3] {
 
 /// Whether scanning a block for `queries` queries at once, one per vector
 /// lane, beats scanning it once per query, for a block of `candidates`
-/// points. Cost model (cycles, AVX-512, measured on the object-metric
-/// benchmark): a lane scan costs about 6 per candidate plus 100, a
-/// per-query scan about 1/2 per candidate plus 60 per query.
+/// points. Cost model (cycles, AVX-512, from the kernels' operation
+/// counts): a lane scan costs about 6 per candidate plus 100, a per-query
+/// scan about 1/2 per candidate plus 60 per query. On the object-metric
+/// benchmark, coefficients 8, 12 and 16 (in place of the 12 below) timed
+/// alike; with no lane scan the GT→pred direction took 2.0–2.2 ms instead
+/// of 1.4–1.5 and pred→GT 2.7–2.8 instead of 2.6–2.7.
 fn lanes_pay(queries: usize, candidates: usize) -> bool {
     queries * (candidates + 120) > 12 * candidates + 200
 }
@@ -482,12 +485,7 @@ impl CloudIndex {
             for chunk in group.chunks(16) {
                 #[cfg(target_arch = "x86_64")]
                 if lanes && simd::has_avx512() && lanes_pay(chunk.len(), buf.xs.len()) {
-                    let mut qs = [[0f32; 16]; 3];
-                    for (l, &qi) in chunk.iter().enumerate() {
-                        for k in 0..3 {
-                            qs[k][l] = queries[qi as usize][k];
-                        }
-                    }
+                    let qs = by_axis(chunk.iter().map(|&qi| &queries[qi as usize]));
                     // SAFETY: the CPU has AVX-512F (checked at run time).
                     let (best, at, settled) = unsafe { simd::settle_lanes(&buf, &qs, chunk.len(), &faces, g.margin) };
                     for (l, &qi) in chunk.iter().enumerate() {
@@ -845,12 +843,7 @@ fn nearest_sq_exhaustive(points: &[[f32; 3]], queries: &[[f32; 3]]) -> Vec<f32> 
     {
         let mut out = Vec::with_capacity(queries.len());
         for chunk in queries.chunks(16) {
-            let mut qs = [[0f32; 16]; 3];
-            for (l, q) in chunk.iter().enumerate() {
-                for k in 0..3 {
-                    qs[k][l] = q[k];
-                }
-            }
+            let qs = by_axis(chunk.iter());
             let m = if simd::has_avx512() {
                 // SAFETY: the CPU has AVX-512F (checked at run time).
                 unsafe { simd::min_sq_lanes(points, &qs) }
@@ -871,6 +864,17 @@ fn nearest_sq_exhaustive(points: &[[f32; 3]], queries: &[[f32; 3]]) -> Vec<f32> 
             })
         })
         .collect()
+}
+
+/// Up to 16 points as the lanes of three axis arrays (unused lanes 0).
+fn by_axis<'a>(points: impl Iterator<Item = &'a [f32; 3]>) -> [[f32; 16]; 3] {
+    let mut lanes = [[0f32; 16]; 3];
+    for (l, p) in points.take(16).enumerate() {
+        for k in 0..3 {
+            lanes[k][l] = p[k];
+        }
+    }
+    lanes
 }
 
 /// The least and greatest coordinate along each axis of finite points.
@@ -1047,12 +1051,7 @@ mod tests {
             let (lo_c, hi_c) = g.block([5, 5, 0], 1);
             for lanes in [1usize, 7, 16] {
                 let qs_list: Vec<[f32; 3]> = cloud(&mut rng, lanes, 0.003).into_iter().map(|p| [p[0] + 0.011, p[1] + 0.011, p[2]]).collect();
-                let mut qs = [[0f32; 16]; 3];
-                for (l, q) in qs_list.iter().enumerate() {
-                    for k in 0..3 {
-                        qs[k][l] = q[k];
-                    }
-                }
+                let qs = by_axis(qs_list.iter());
                 let (best, at, settled) = unsafe { simd::settle_lanes(&c, &qs, lanes, &g.faces(lo_c, hi_c), g.margin) };
                 for (l, q) in qs_list.iter().enumerate() {
                     let (v, i) = scan_min(&c.xs, &c.ys, &c.zs, q);
@@ -1070,10 +1069,7 @@ mod tests {
         let q = [f[0] + t, 0.5 * (f[1] + f[4]), 0.5];
         let d = t - 0.5 * g.margin;
         let c = Candidates { xs: vec![q[0]; 4], ys: vec![q[1] + d; 4], zs: vec![q[2]; 4] };
-        let mut qs = [[0f32; 16]; 3];
-        for k in 0..3 {
-            qs[k][0] = q[k];
-        }
+        let qs = by_axis([q].iter());
         let (_, _, settled) = unsafe { simd::settle_lanes(&c, &qs, 1, &f, g.margin) };
         assert!(g.settle(&c, &q, &f).is_err());
         assert_eq!(settled, 0);
@@ -1120,13 +1116,7 @@ mod tests {
                 .collect();
             assert_eq!(nearest_sq_exhaustive(&pts, &queries), want, "probe, n {n}");
             // The SSE2 lanes, whichever path this CPU takes.
-            let mut qs = [[0f32; 16]; 3];
-            for (l, q) in queries.iter().take(16).enumerate() {
-                for k in 0..3 {
-                    qs[k][l] = q[k];
-                }
-            }
-            let sse2 = simd::min_sq_lanes_sse2(&pts, &qs);
+            let sse2 = simd::min_sq_lanes_sse2(&pts, &by_axis(queries.iter()));
             assert_eq!(sse2[..queries.len().min(16)], want[..queries.len().min(16)], "SSE2 probe, n {n}");
             let src: Vec<f32> = pts.iter().map(|p| p[0]).collect();
             for len in [0, 1, n.min(16), n.min(17)] {
