@@ -15,7 +15,7 @@
 //!    sixteen of them at once, one query per vector lane;
 //! 2. a query that its block does not settle keeps the nearest point found
 //!    there as an upper bound and scans, on its own, only the rows of cells
-//!    that lie closer than that bound ([`Grid::nearest_within`]: z layers and
+//!    that lie closer than that bound ([`Grid::search`]: z layers and
 //!    y rows outwards from its cell, each row cut to the x range the bound
 //!    allows). A query whose block is empty (outliers, badly placed
 //!    predictions) tries the blocks of two and three rings the same way,
@@ -124,10 +124,32 @@ struct Candidates {
 }
 
 /// The state of one query's search beyond its block: the least squared
-/// distance so far and its slot in the grid's arrays.
+/// distance so far and its slot in the grid's arrays, and the block already
+/// scanned (its cells are not scanned again), if any.
 struct Search {
     best: f32,
     slot: usize,
+    scanned: Option<([usize; 3], [usize; 3])>,
+}
+
+/// The row segments (slot ranges) of a gathered block, in buffer order.
+struct Rows {
+    segments: [(usize, usize); 9],
+    len: usize,
+}
+
+impl Rows {
+    /// The grid slot of position `at` of the gathered buffer.
+    fn slot(&self, at: usize) -> usize {
+        let mut start = 0;
+        for &(a, b) in &self.segments[..self.len] {
+            if at < start + (b - a) {
+                return a + (at - start);
+            }
+            start += b - a;
+        }
+        unreachable!("position {at} lies past the gathered block")
+    }
 }
 
 impl Grid {
@@ -227,7 +249,7 @@ impl Grid {
 
     /// Gathers the points of a block of one ring (at most 3×3 rows of
     /// cells) into `out` (cleared first).
-    fn gather(&self, lo_c: [usize; 3], hi_c: [usize; 3], out: &mut Candidates) {
+    fn gather(&self, lo_c: [usize; 3], hi_c: [usize; 3], out: &mut Candidates) -> Rows {
         let mut rows = [(0usize, 0usize); 9];
         let mut n_rows = 0;
         for z in lo_c[2]..=hi_c[2] {
@@ -248,30 +270,49 @@ impl Grid {
             }
             dst.resize(padded, f32::INFINITY);
         }
+        Rows { segments: rows, len: n_rows }
     }
 
     /// The point nearest to `q` among the candidates (the block with
-    /// `faces`), as its coordinates: `Ok` if it is provably the
-    /// nearest of all points, else `Err` with its squared distance, an upper
-    /// bound for the search beyond the block (∞ when the block is empty).
+    /// `faces`), as its coordinates: `Ok` if it is provably the nearest of
+    /// all points, else `Err` with its squared distance, an upper bound for
+    /// the search beyond the block (∞ when the block is empty), and its
+    /// position in the buffer.
     #[inline]
-    fn settle(&self, c: &Candidates, q: &[f32; 3], faces: &[f32; 6]) -> Result<[f32; 3], f32> {
+    fn settle(&self, c: &Candidates, q: &[f32; 3], faces: &[f32; 6]) -> Result<[f32; 3], (f32, usize)> {
         let guard = self.guard(q, faces);
         let (best, at) = scan_min(&c.xs, &c.ys, &c.zs, q);
-        if at != usize::MAX && guard > 0.0 && best < guard * guard { Ok([c.xs[at], c.ys[at], c.zs[at]]) } else { Err(best) }
+        if at != usize::MAX && guard > 0.0 && best < guard * guard { Ok([c.xs[at], c.ys[at], c.zs[at]]) } else { Err((best, at)) }
     }
 
-    /// The item nearest to `q` given `bound`, the squared distance to some
-    /// point (finite): only rows of cells that lie closer than the bound are
-    /// scanned, z layers and then y rows outwards from the cell of `q`, each
-    /// row cut to the x range that the bound, as it shrinks, still allows.
-    /// Every skip is decided on a lower bound of the distance (less the
-    /// grid's rounding margin), so the answer is exact.
+    /// The item nearest to `q` given only `bound`, the squared distance to
+    /// some point (finite): [`Grid::search`] with nothing scanned yet (the
+    /// tests' form; the queries' own path is [`Grid::nearest_outside`]).
+    #[cfg(test)]
     fn nearest_within(&self, q: &[f32; 3], bound: f32) -> u32 {
-        let c = self.cell(q);
         // Inflating the bound by a few ulps lets the point that gave it be
         // found again, so the answer is always a scanned slot.
-        let mut s = Search { best: bound * (1.0 + 4.0 * f32::EPSILON) + f32::MIN_POSITIVE, slot: usize::MAX };
+        self.search(q, Search { best: bound * (1.0 + 4.0 * f32::EPSILON) + f32::MIN_POSITIVE, slot: usize::MAX, scanned: None })
+    }
+
+    /// The item nearest to `q` for a query whose block `lo_c..=hi_c` was
+    /// scanned already, `best` (finite) at `slot` being the nearest point
+    /// found there (the first slot among equals): the block's cells are not
+    /// scanned again. The answer is the same point (ties go to the least
+    /// slot either way); measured on the object-metric benchmark, the
+    /// pred→GT direction took 2.37–2.58 ms instead of 2.49–2.69.
+    fn nearest_outside(&self, q: &[f32; 3], best: f32, slot: usize, lo_c: [usize; 3], hi_c: [usize; 3]) -> u32 {
+        self.search(q, Search { best, slot, scanned: Some((lo_c, hi_c)) })
+    }
+
+    /// The item nearest to `q` from state `s` (a finite bound): only rows
+    /// of cells that lie closer than the bound are scanned, z layers and
+    /// then y rows outwards from the cell of `q`, each row cut to the x
+    /// range that the bound, as it shrinks, still allows. Every skip is
+    /// decided on a lower bound of the distance (less the grid's rounding
+    /// margin), so the answer is exact.
+    fn search(&self, q: &[f32; 3], mut s: Search) -> u32 {
+        let c = self.cell(q);
         self.scan_layer(q, c, c[2], 0.0, &mut s);
         for z in (0..c[2]).rev() {
             let d = self.gap(q, c, 2, z);
@@ -333,11 +374,26 @@ impl Grid {
         let rx = (s.best - dyz).sqrt() + self.margin;
         let row = self.cell_index([0, y, z]);
         let (x0, x1) = (self.axis_cell(q[0] - rx, 0), self.axis_cell(q[0] + rx, 0));
-        let (a, b) = (self.starts[row + x0] as usize, self.starts[row + x1 + 1] as usize);
-        let (v, at) = scan_min(&self.xs[a..b], &self.ys[a..b], &self.zs[a..b], q);
-        if at != usize::MAX && (v < s.best || (v == s.best && a + at < s.slot)) {
-            s.best = v;
-            s.slot = a + at;
+        // In a row through the scanned block, the block's x range is left out.
+        let mut ranges = [(x0, x1), (1, 0)];
+        if let Some((lo, hi)) = s.scanned {
+            if (lo[1]..=hi[1]).contains(&y) && (lo[2]..=hi[2]).contains(&z) {
+                ranges = [(x0, x1.min(lo[0].wrapping_sub(1))), (x0.max(hi[0] + 1), x1)];
+                if lo[0] == 0 {
+                    ranges[0] = (1, 0);
+                }
+            }
+        }
+        for (r0, r1) in ranges {
+            if r0 > r1 {
+                continue;
+            }
+            let (a, b) = (self.starts[row + r0] as usize, self.starts[row + r1 + 1] as usize);
+            let (v, at) = scan_min(&self.xs[a..b], &self.ys[a..b], &self.zs[a..b], q);
+            if at != usize::MAX && (v < s.best || (v == s.best && a + at < s.slot)) {
+                s.best = v;
+                s.slot = a + at;
+            }
         }
         true
     }
@@ -462,9 +518,9 @@ impl CloudIndex {
         // point found there. One whose block is empty tries the blocks of
         // two and three rings; the kd-tree (built on first use, which costs
         // more than all the rest) takes what is left.
-        let beyond = |q: &[f32; 3], bound: f32| -> [f32; 3] {
+        let beyond = |q: &[f32; 3], bound: f32, at: usize, rows: &Rows, lo_c: [usize; 3], hi_c: [usize; 3]| -> [f32; 3] {
             if bound.is_finite() {
-                return self.points[g.nearest_within(q, bound) as usize];
+                return self.points[g.nearest_outside(q, bound, rows.slot(at), lo_c, hi_c) as usize];
             }
             match g.nearest_in_rings(q, 2..=3) {
                 Some((i, _)) => self.points[i as usize],
@@ -478,7 +534,7 @@ impl CloudIndex {
             }
             let c = [cell % g.dims[0], (cell / g.dims[0]) % g.dims[1], cell / (g.dims[0] * g.dims[1])];
             let (lo_c, hi_c) = g.block(c, 1);
-            g.gather(lo_c, hi_c, &mut buf);
+            let rows = g.gather(lo_c, hi_c, &mut buf);
             let faces = g.faces(lo_c, hi_c);
             // (A settled point's coordinates come from the block buffer,
             // already in cache: the same f32 values as `self.points[item]`.)
@@ -494,7 +550,7 @@ impl CloudIndex {
                             let a = at[l] as usize;
                             [buf.xs[a], buf.ys[a], buf.zs[a]]
                         } else {
-                            beyond(q, best[l])
+                            beyond(q, best[l], at[l] as usize, &rows, lo_c, hi_c)
                         };
                         out[qi as usize] = sq_dist_f64(q, &p);
                     }
@@ -502,7 +558,7 @@ impl CloudIndex {
                 }
                 for &qi in chunk {
                     let q = &queries[qi as usize];
-                    let p = g.settle(&buf, q, &faces).unwrap_or_else(|bound| beyond(q, bound));
+                    let p = g.settle(&buf, q, &faces).unwrap_or_else(|(bound, at)| beyond(q, bound, at, &rows, lo_c, hi_c));
                     out[qi as usize] = sq_dist_f64(q, &p);
                 }
             }
@@ -990,8 +1046,8 @@ mod tests {
     #[test]
     fn search_beyond_the_block_is_exact() {
         // Queries 0–12 mm above and below a 1 mm lattice plane: most lie
-        // farther from it than their block's guard, so they go on to
-        // `nearest_within`; a loose start bound must give the same answer.
+        // farther from it than their block's guard, so they go on beyond
+        // it; a loose start bound must give the same answer.
         let plane: Vec<[f32; 3]> = (0..3600).map(|i| [(i % 60) as f32 * 1e-3, (i / 60) as f32 * 1e-3, 0.5]).collect();
         let mut rng = Rng::new(17);
         let q: Vec<[f32; 3]> = (0..2000)
@@ -1001,11 +1057,23 @@ mod tests {
         let want = brute_force_nearest_sq(&plane, &q);
         assert_close(&idx.nearest_sq(&q), &want);
         let g = idx.default_grid();
+        let mut buf = Candidates::default();
+        let mut outside = 0;
         for (qi, p) in q.iter().enumerate() {
             let item = g.nearest_within(p, 1.0) as usize;
             let got = sq_dist_f64(p, &plane[item]);
             assert!((got - want[qi]).abs() <= 1e-6 * want[qi].max(1e-12), "{qi}: {got} vs {}", want[qi]);
+            // Starting from its scanned block, the search finds the same point.
+            let (lo_c, hi_c) = g.block(g.cell(p), 1);
+            let rows = g.gather(lo_c, hi_c, &mut buf);
+            if let Err((best, at)) = g.settle(&buf, p, &g.faces(lo_c, hi_c)) {
+                if best.is_finite() {
+                    assert_eq!(g.nearest_outside(p, best, rows.slot(at), lo_c, hi_c) as usize, item, "{qi}");
+                    outside += 1;
+                }
+            }
         }
+        assert!(outside > 500, "{outside} queries searched beyond their block");
     }
 
     #[test]
