@@ -2,7 +2,7 @@
 //!
 //! Every error names the file (and, where it applies, the sample id and the
 //! field) it is about, so that a user can fix the input without reading code.
-//! Only the binary converts these into `anyhow` errors and exit codes.
+//! Only the binary turns them into a message ([`chain`]) and an exit code.
 
 use std::path::{Path, PathBuf};
 
@@ -88,4 +88,21 @@ pub fn write_file_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let tmp = PathBuf::from(tmp);
     std::fs::write(&tmp, bytes).map_err(|e| Error::io(&tmp, e))?;
     std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+}
+
+/// The message of an error and of its causes, each cause once: a cause
+/// whose text the message already holds (an `Io` error prints its OS error)
+/// is not repeated.
+pub fn chain(e: &(dyn std::error::Error + 'static)) -> String {
+    let mut text = e.to_string();
+    let mut source = e.source();
+    while let Some(s) = source {
+        let t = s.to_string();
+        if !text.contains(&t) {
+            text.push_str(": ");
+            text.push_str(&t);
+        }
+        source = s.source();
+    }
+    text
 }

@@ -30,6 +30,7 @@ use crate::predictors::Predictor;
 use crate::rng::Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
@@ -90,13 +91,83 @@ pub struct SampleResult {
     /// The contact result, when the run scores contact and the sample is `ok`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub contact: Option<ContactResult>,
+    /// The digest of everything this result was computed from
+    /// ([`input_digest`]): a resumed run reuses the result only while it
+    /// still matches.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub inputs: Option<String>,
 }
 
 impl SampleResult {
     fn failed(id: &str, f: SampleFailure) -> Self {
         // One line per reason: reports are line-oriented.
         let reason = f.reason.split_whitespace().collect::<Vec<_>>().join(" ");
-        SampleResult { id: id.to_string(), status: f.status, reason, n_pred_points: None, center_error_mm: None, distances: None, contact: None }
+        SampleResult { id: id.to_string(), status: f.status, reason, n_pred_points: None, center_error_mm: None, distances: None, contact: None, inputs: None }
+    }
+}
+
+/// The content digest of a record's inputs (the record as loaded, the bytes
+/// of its GT mesh and, when the run scores contact, of its hand mesh), the
+/// first part of [`input_digest`].
+pub struct RecordInputs {
+    /// The GT mesh file's bytes (read once for the digest, the GT sample
+    /// cache and the mesh itself), or why they could not be read.
+    pub gt_bytes: Result<Vec<u8>, String>,
+    digest: Sha256,
+}
+
+fn hash_file(h: &mut Sha256, role: &str, path: &std::path::Path, bytes: Option<&[u8]>) {
+    h.update(role.as_bytes());
+    h.update([0]);
+    h.update(path.as_os_str().as_encoded_bytes());
+    h.update([0]);
+    let owned;
+    let bytes = match bytes {
+        Some(b) => Some(b),
+        None => {
+            owned = std::fs::read(path).ok();
+            owned.as_deref()
+        }
+    };
+    match bytes {
+        Some(b) => {
+            h.update((b.len() as u64).to_le_bytes());
+            h.update(Sha256::digest(b));
+        }
+        None => h.update(b"(unreadable)"),
+    }
+}
+
+impl RecordInputs {
+    /// Reads the record's files and digests them.
+    pub fn read(record: &Record, cfg: &EvalConfig) -> RecordInputs {
+        let mut digest = Sha256::new();
+        // Every field of the record as loaded (palm, transforms, intrinsics,
+        // hand, side, paths): `Debug` prints floats exactly (shortest
+        // round-trip form), so equal records give equal bytes.
+        digest.update(format!("{record:?}").as_bytes());
+        let gt_bytes = if record.unavailable.is_some() {
+            Err("not loaded".to_string())
+        } else {
+            std::fs::read(&record.gt_mesh).map_err(|e| crate::Error::io(&record.gt_mesh, e).to_string())
+        };
+        hash_file(&mut digest, "gt", &record.gt_mesh, gt_bytes.as_deref().ok());
+        if cfg.contact.is_some()
+            && let Some(h) = &record.hand_mesh
+        {
+            hash_file(&mut digest, "hand", h, None);
+        }
+        RecordInputs { gt_bytes, digest }
+    }
+
+    /// The digest of one job's inputs: the record's, plus the content of
+    /// every file the predictor reads for it.
+    pub fn input_digest(&self, predictor: &dyn Predictor, record: &Record) -> String {
+        let mut h = self.digest.clone();
+        for f in predictor.input_files(record) {
+            hash_file(&mut h, "prediction", &f, None);
+        }
+        crate::datasets::split::hex(&h.finalize()[..16])
     }
 }
 
@@ -150,13 +221,14 @@ pub struct GtSide {
     pub hand: Option<Result<PreparedHand, Box<ContactResult>>>,
 }
 
-/// Reads, checks and samples the GT mesh of a record.
-pub fn gt_side(record: &Record, cfg: &EvalConfig) -> Result<GtSide, SampleFailure> {
+/// Parses, checks and samples the GT mesh of a record from its file's bytes.
+pub fn gt_side(record: &Record, cfg: &EvalConfig, bytes: &Result<Vec<u8>, String>) -> Result<GtSide, SampleFailure> {
     if let Some(why) = &record.unavailable {
         return Err(SampleFailure::new(Status::Invalid, format!("sample not loaded: {why}")));
     }
     let invalid = |m: String| SampleFailure::new(Status::Invalid, format!("GT mesh: {m}"));
-    let mut mesh = read_mesh(&record.gt_mesh).map_err(|e| invalid(e.to_string()))?;
+    let bytes = bytes.as_ref().map_err(|m| invalid(m.clone()))?;
+    let mut mesh = crate::formats::parse_mesh(&record.gt_mesh, bytes).map_err(|e| invalid(e.to_string()))?;
     if let Some(m) = &record.gt_mesh_to_camera {
         // A rigid map commutes with area-weighted sampling, so transforming the
         // mesh first equals the official "sample, then transform".
@@ -169,9 +241,8 @@ pub fn gt_side(record: &Record, cfg: &EvalConfig) -> Result<GtSide, SampleFailur
         gt.hand = hand;
         return Ok(gt);
     };
-    let bytes = crate::error::read_file(&record.gt_mesh).map_err(|e| invalid(e.to_string()))?;
     let seed = crate::rng::stream_seed(cfg.seed, "gt-surface", &record.id);
-    let key = crate::datasets::gt_cache::key(&bytes, record.gt_mesh_to_camera.as_ref(), cfg.gt_points, seed);
+    let key = crate::datasets::gt_cache::key(bytes, record.gt_mesh_to_camera.as_ref(), cfg.gt_points, seed);
     let points = match crate::datasets::gt_cache::get(dir, &key, cfg.gt_points) {
         Some(p) => p,
         None => {
@@ -253,7 +324,7 @@ pub fn score_one_with_input(record: &Record, input: &Record, gt: &GtSide, job: &
         (Some(_), Some(Err(failed))) => Some((**failed).clone()),
         _ => None,
     };
-    SampleResult { id: record.id.clone(), status: Status::Ok, reason: String::new(), n_pred_points: Some(n_source), center_error_mm, distances: Some(d), contact }
+    SampleResult { id: record.id.clone(), status: Status::Ok, reason: String::new(), n_pred_points: Some(n_source), center_error_mm, distances: Some(d), contact, inputs: None }
 }
 
 /// Writes the record's GT hand for inspection (`run --save-clouds`, read
@@ -291,9 +362,11 @@ fn score_mesh(record: &Record, m: &PredictedMesh, gt: &GtSide, job: &Job<'_>, cf
         }
     }
     let n = points.len();
+    // Route `points` tests the mesh's surface samples against the hand.
+    let contact_points = cfg.contact.as_ref().filter(|o| o.route == contact::ContactRoute::Points).map(|_| points.clone());
     let d = distances::compute(&gt.index, points, &vec![1; n]);
     let contact = cfg.contact.as_ref().map(|o| {
-        let route = contact::ContactRoute::Mesh;
+        let route = if contact_points.is_some() { contact::ContactRoute::Points } else { contact::ContactRoute::Mesh };
         let own;
         let hand = match (o.hand, &m.hand, &gt.hand) {
             (contact::HandSource::Predicted, Some(h), _) => {
@@ -307,23 +380,26 @@ fn score_mesh(record: &Record, m: &PredictedMesh, gt: &GtSide, job: &Job<'_>, cf
             (_, _, Some(Err(failed))) => return ContactResult { route, ..(**failed).clone() },
             (_, _, None) => return ContactResult::failed(route, contact::ContactStatus::NoHandMesh, "no hand prepared"),
         };
+        if let Some(p) = &contact_points {
+            return contact::score_cloud(p, hand, o);
+        }
         match crate::geometry::containment::Solid::new(&m.object, false) {
             Ok(object) => contact::score_meshes(hand, &object, route),
             Err(msg) => ContactResult::failed(route, contact::ContactStatus::UnreliableObject, format!("object mesh: {msg}")),
         }
     });
-    SampleResult { id: record.id.clone(), status: Status::Ok, reason: String::new(), n_pred_points: Some(n), center_error_mm: None, distances: Some(d), contact }
+    SampleResult { id: record.id.clone(), status: Status::Ok, reason: String::new(), n_pred_points: Some(n), center_error_mm: None, distances: Some(d), contact, inputs: None }
 }
 
 /// Scores every job on every record of `dataset`. Returns, per job, one
-/// result per record in record (id) order. `on_result(job_index, result)` is
-/// called (from worker threads) for every newly computed result, and
-/// `on_sample()` once per finished sample.
+/// result per record in record (id) order. `on_result(job_index, result,
+/// computed)` is called (from worker threads) for every result, `computed`
+/// false for a kept one reused, and `on_sample()` once per finished sample.
 pub fn evaluate(
     dataset: &Dataset,
     cfg: &EvalConfig,
     jobs: &[Job<'_>],
-    on_result: &(dyn Fn(usize, &SampleResult) + Sync),
+    on_result: &(dyn Fn(usize, &SampleResult, bool) + Sync),
     on_sample: &(dyn Fn() + Sync),
 ) -> Vec<Vec<SampleResult>> {
     evaluate_with_inputs(dataset, cfg, jobs, &|_, _| Ok(None), on_result, on_sample)
@@ -342,38 +418,41 @@ pub fn evaluate_with_inputs(
     cfg: &EvalConfig,
     jobs: &[Job<'_>],
     input: &InputFn<'_>,
-    on_result: &(dyn Fn(usize, &SampleResult) + Sync),
+    on_result: &(dyn Fn(usize, &SampleResult, bool) + Sync),
     on_sample: &(dyn Fn() + Sync),
 ) -> Vec<Vec<SampleResult>> {
     let per_record: Vec<Vec<SampleResult>> = dataset
         .records
         .par_iter()
         .map(|record| {
-            let mut out: Vec<Option<SampleResult>> = jobs.iter().map(|j| j.done.get(&record.id).cloned()).collect();
+            let inputs = RecordInputs::read(record, cfg);
+            let digests: Vec<String> = jobs.iter().map(|j| inputs.input_digest(j.predictor, record)).collect();
+            // A kept result counts only while its inputs are unchanged.
+            let mut out: Vec<Option<SampleResult>> = jobs
+                .iter()
+                .zip(&digests)
+                .map(|(j, d)| j.done.get(&record.id).filter(|r| r.inputs.as_deref() == Some(d.as_str())).cloned())
+                .collect();
+            for (k, r) in out.iter().enumerate() {
+                if let Some(r) = r {
+                    on_result(k, r, false);
+                }
+            }
             if out.iter().any(Option::is_none) {
-                match gt_side(record, cfg) {
-                    Ok(gt) => {
-                        for (k, job) in jobs.iter().enumerate() {
-                            if out[k].is_none() {
-                                let r = match input(k, record) {
-                                    Ok(None) => score_one(record, &gt, job, cfg),
-                                    Ok(Some(inp)) => score_one_with_input(record, &inp, &gt, job, cfg),
-                                    Err(f) => SampleResult::failed(&record.id, f),
-                                };
-                                on_result(k, &r);
-                                out[k] = Some(r);
-                            }
-                        }
+                let gt = gt_side(record, cfg, &inputs.gt_bytes);
+                for (k, job) in jobs.iter().enumerate() {
+                    if out[k].is_some() {
+                        continue;
                     }
-                    Err(f) => {
-                        for (k, slot) in out.iter_mut().enumerate() {
-                            if slot.is_none() {
-                                let r = SampleResult::failed(&record.id, f.clone());
-                                on_result(k, &r);
-                                *slot = Some(r);
-                            }
-                        }
-                    }
+                    let mut r = match (&gt, input(k, record)) {
+                        (Err(f), _) => SampleResult::failed(&record.id, f.clone()),
+                        (Ok(_), Err(f)) => SampleResult::failed(&record.id, f),
+                        (Ok(gt), Ok(None)) => score_one(record, gt, job, cfg),
+                        (Ok(gt), Ok(Some(inp))) => score_one_with_input(record, &inp, gt, job, cfg),
+                    };
+                    r.inputs = Some(digests[k].clone());
+                    on_result(k, &r, true);
+                    out[k] = Some(r);
                 }
             }
             on_sample();

@@ -1,6 +1,7 @@
 //! Bad input: every case gives the sample a status with a reason (or, for a
 //! broken split, an error naming the file and field), the other samples are
-//! still written, and the exit code is 2 unless `--allow-failures`.
+//! still written, and the exit code is 3 (a finished run with failed
+//! samples) unless `--allow-failures`; errors exit 2.
 
 mod common;
 
@@ -36,7 +37,8 @@ fn fixture() -> Fixture {
 impl Fixture {
     fn run(&self, extra: &[&str]) -> (i32, String, String) {
         let mut args = vec!["run", "--root", self.root.to_str().unwrap(), "--predictions", self.preds.to_str().unwrap()];
-        args.extend_from_slice(&["--out", self.out.to_str().unwrap(), "--method", "m", "--gt-points", "3000", "--pred-points", "3000"]);
+        // --force: each case rescores the same folder after breaking one more file.
+        args.extend_from_slice(&["--out", self.out.to_str().unwrap(), "--method", "m", "--gt-points", "3000", "--pred-points", "3000", "--force"]);
         args.extend_from_slice(extra);
         let o = hortbench(&args);
         (o.status.code().unwrap(), String::from_utf8_lossy(&o.stdout).into(), String::from_utf8_lossy(&o.stderr).into())
@@ -80,7 +82,7 @@ fn missing_prediction() {
     let f = fixture();
     remove(&f.pred(2, "npy"));
     let (code, _, stderr) = f.run(&[]);
-    assert_eq!(code, 2, "{stderr}");
+    assert_eq!(code, 3, "{stderr}");
     f.expect(2, "missing", "no prediction file");
     let (code, _, _) = f.run(&["--allow-failures"]);
     assert_eq!(code, 0);
@@ -90,7 +92,7 @@ fn missing_prediction() {
 fn nan_and_inf_coordinates() {
     let f = fixture();
     std::fs::write(f.pred(1, "npy"), npy::points_to_npy_f32(&[[0.0, 0.0, 0.5], [f32::NAN, 0.0, 0.5]])).unwrap();
-    assert_eq!(f.run(&[]).0, 2);
+    assert_eq!(f.run(&[]).0, 3);
     f.expect(1, "invalid", "non-finite coordinate at point 1");
     std::fs::write(f.pred(1, "npy"), npy::points_to_npy_f32(&[[f32::INFINITY, 0.0, 0.5]])).unwrap();
     f.run(&[]);
@@ -107,7 +109,7 @@ fn empty_cloud() {
     let f = fixture();
     remove(&f.pred(0, "npy"));
     std::fs::write(f.pred(0, "ply"), ply::points_to_ply(&[], None)).unwrap();
-    assert_eq!(f.run(&[]).0, 2);
+    assert_eq!(f.run(&[]).0, 3);
     f.expect(0, "invalid", "empty point cloud");
 }
 
@@ -116,7 +118,7 @@ fn wrong_shape_in_json() {
     let f = fixture();
     remove(&f.pred(3, "npy"));
     std::fs::write(f.pred(3, "json"), r#"{"cam_extr": [[1,0,0],[0,1,0],[0,0,1]], "objtrans": [0,0], "pointclouds_up": [[0,0,0]]}"#).unwrap();
-    assert_eq!(f.run(&[]).0, 2);
+    assert_eq!(f.run(&[]).0, 3);
     f.expect(3, "invalid", "field `objtrans`: expected 3 numbers, found 2");
     std::fs::write(f.pred(3, "json"), r#"{"cam_extr": [[1,0,0],[0,1,0],[0,0,1]], "objtrans": [0,0,0], "pointclouds_up": [[0,0,0],[1,2]]}"#).unwrap();
     f.run(&[]);
@@ -129,7 +131,7 @@ fn truncated_ply() {
     remove(&f.pred(4, "npy"));
     let bytes = ply::points_to_ply(&[[0.0, 0.0, 0.5]; 100], None);
     std::fs::write(f.pred(4, "ply"), &bytes[..bytes.len() - 30]).unwrap();
-    assert_eq!(f.run(&[]).0, 2);
+    assert_eq!(f.run(&[]).0, 3);
     f.expect(4, "invalid", "invalid or truncated PLY");
 }
 
@@ -138,7 +140,7 @@ fn obj_without_faces() {
     let f = fixture();
     let gt = f.root.join("data/mesh_obj").join(format!("{}.obj", f.ids[5]));
     std::fs::write(&gt, "v 0 0 0.5\nv 0.01 0 0.5\nv 0 0.01 0.5\n").unwrap();
-    assert_eq!(f.run(&[]).0, 2);
+    assert_eq!(f.run(&[]).0, 3);
     f.expect(5, "invalid", "OBJ has no faces");
 }
 
@@ -146,7 +148,7 @@ fn obj_without_faces() {
 fn duplicate_prediction_files() {
     let f = fixture();
     std::fs::copy(f.pred(2, "npy"), f.pred(2, "ply")).unwrap();
-    assert_eq!(f.run(&[]).0, 2);
+    assert_eq!(f.run(&[]).0, 3);
     f.expect(2, "invalid", "duplicate predictions");
 }
 
@@ -178,9 +180,13 @@ fn malformed_annotation_names_the_field() {
     let mut v: serde_json::Value = serde_json::from_str(&read(&p)).unwrap();
     v["annotations"][2]["hand_palm"] = serde_json::json!([0.1, 0.2]);
     std::fs::write(&p, v.to_string()).unwrap();
+    // Regression (issue 16, item 9): one malformed annotation used to stop
+    // the whole run; now that sample is invalid, naming the file and field.
     let (code, _, stderr) = f.run(&[]);
-    assert_eq!(code, 2);
-    assert!(stderr.contains("synth_test.json") && stderr.contains("annotations[2].hand_palm"), "{stderr}");
+    assert_eq!(code, 3, "{stderr}");
+    let id = v["annotations"][2]["id"].as_u64().map(|n| format!("{n:08}")).unwrap();
+    f.expect(f.ids.iter().position(|x| *x == id).unwrap(), "invalid", "annotations[2].hand_palm");
+    assert!(cell(&f.csv(), &id, "reason").contains("synth_test.json"));
 }
 
 #[test]

@@ -124,7 +124,7 @@ fn runs_of_another_dataset_split_or_protocol_are_refused() {
     std::fs::write(&toml, text.replace(&hash_line, "split_hash = \"0000\"")).unwrap();
     let (code, _, err) = compare(&[s(&edited), s(&base)]);
     assert_eq!(code, Some(2), "{err}");
-    assert!(err.contains("split ids (hash, count) differs"), "{err}");
+    assert!(err.contains("split ids differs") && err.contains("dataset.split_hash 0000 vs "), "{err}");
 
     // Same data, another scoring configuration (seed).
     let seeded = tmp.path().join("seeded");

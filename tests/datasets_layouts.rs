@@ -133,7 +133,7 @@ fn unreadable_sample_files_are_per_sample_statuses() {
         "run", "--dataset", "obman", "--root", raw.to_str().unwrap(), "--split-file", split.to_str().unwrap(),
         "--predictor", "gt", "--gt-points", "2000", "--pred-points", "2000", "--out", out.to_str().unwrap(),
     ]);
-    assert_eq!(o.status.code(), Some(2), "a failed sample fails the run: {}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(o.status.code(), Some(3), "a failed sample fails the run: {}", String::from_utf8_lossy(&o.stderr));
     let csv = std::fs::read_to_string(out.join("obman-test/gt/per_sample.csv")).unwrap();
     assert!(csv.lines().any(|l| l.starts_with("00000007") && l.contains("invalid") && l.contains("00000007.pkl")), "{csv}");
     assert!(csv.lines().any(|l| l.starts_with("00000003") && l.contains(",ok,")), "{csv}");

@@ -349,7 +349,7 @@ fn predict_one_image() {
         std::fs::create_dir_all(&out).unwrap();
         let mut args = vec![
             "predict", "--image", img.to_str().unwrap(), "--hand", hp.to_str().unwrap(), "--weights", w.to_str().unwrap(), "--preset", "tiny",
-            "--bbox", "0,0,16,16", "--intrinsics", "400,400,8,8", "--out", out.to_str().unwrap(),
+            "--detection-box", "0,0,16,16", "--intrinsics", "400,400,8,8", "--out", out.to_str().unwrap(),
         ];
         args.extend_from_slice(extra);
         let o = common::hortbench(&args);
@@ -368,7 +368,7 @@ fn predict_one_image() {
     assert!((m.objtrans[0] + u.objtrans[0]).abs() < 1e-6);
     // A hand file with the wrong vertex count names the file and field.
     std::fs::write(&hp, serde_json::json!({ "verts": [[0.0, 0.0, 1.0]], "joints": input.joints }).to_string()).unwrap();
-    let o = common::hortbench(&["predict", "--image", img.to_str().unwrap(), "--hand", hp.to_str().unwrap(), "--weights", w.to_str().unwrap(), "--preset", "tiny", "--bbox", "0,0,16,16"]);
+    let o = common::hortbench(&["predict", "--image", img.to_str().unwrap(), "--hand", hp.to_str().unwrap(), "--weights", w.to_str().unwrap(), "--preset", "tiny", "--detection-box", "0,0,16,16"]);
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("hand.json") && err.contains("verts") && err.contains("expected 778"), "{err}");

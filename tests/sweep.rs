@@ -256,8 +256,10 @@ fn resume_skips_finished_cells_and_gives_identical_files() {
     let again = sweep(&root, &tmp.path().join("full"), &[&extra[..], &["--resume"]].concat());
     assert_eq!(again.computed, 0);
     assert_same_tree(&full.dir, &resumed.dir);
-    // Without --resume everything is scored again.
-    assert_eq!(sweep(&root, &part, &extra).computed, 2 * 2 * 2 * 4);
+    // Without --resume a folder holding results is refused; --force scores everything again.
+    let refused = execute(&sweep_args(&root, &part, &extra)).err().expect("refused").to_string();
+    assert!(refused.contains("--resume") && refused.contains("--force"), "{refused}");
+    assert_eq!(sweep(&root, &part, &[&extra[..], &["--force"]].concat()).computed, 2 * 2 * 2 * 4);
 }
 
 /// The MANO forward of the fixture model at a pose (right hand).

@@ -17,12 +17,21 @@ pub struct InspectArgs {
     /// The dataset split.
     #[command(flatten)]
     pub data: SplitArgs,
-    /// Only the sample with this name or annotation id.
+    /// Only the sample with this name or annotation id (an unknown id is an error).
     #[arg(long)]
     pub id: Option<String>,
-    /// At most this many records (default 3; 0 = all).
-    #[arg(long, default_value_t = 3)]
+    /// At most this many records.
+    #[arg(long, default_value_t = 3, value_parser = super::run::parse_count, conflicts_with = "all")]
     pub limit: usize,
+    /// Every record of the split.
+    #[arg(long)]
+    pub all: bool,
+}
+
+impl InspectArgs {
+    fn max(&self) -> usize {
+        if self.all || self.id.is_some() { usize::MAX } else { self.limit }
+    }
 }
 
 fn mesh_summary(path: &std::path::Path, to_camera: Option<&crate::geometry::vecmath::Mat4>) -> Value {
@@ -53,15 +62,28 @@ fn mesh_summary(path: &std::path::Path, to_camera: Option<&crate::geometry::vecm
     }
 }
 
-/// The JSON view of a record.
+/// The JSON view of a record: `status` says whether the scorer could score
+/// it (`ok`) or not (`invalid`, with the `reason` the run would report); a
+/// record that could not be loaded shows only its ids, status and reason,
+/// never placeholder values as data.
 pub fn record_json(r: &Record) -> Value {
+    if let Some(why) = &r.unavailable {
+        return json!({ "id": r.id, "ann_id": r.ann_id, "status": "invalid", "reason": format!("sample not loaded: {why}") });
+    }
+    let mesh = mesh_summary(&r.gt_mesh, r.gt_mesh_to_camera.as_ref());
+    let (status, reason) = match mesh.get("error").and_then(Value::as_str) {
+        Some(e) => ("invalid", format!("GT mesh: {e}")),
+        None => ("ok", String::new()),
+    };
     json!({
         "id": r.id,
         "ann_id": r.ann_id,
+        "status": status,
+        "reason": reason,
         "obj_name": r.obj_name,
         "gt_mesh": r.gt_mesh.display().to_string(),
         "gt_mesh_to_camera": r.gt_mesh_to_camera,
-        "gt_mesh_camera_frame": mesh_summary(&r.gt_mesh, r.gt_mesh_to_camera.as_ref()),
+        "gt_mesh_camera_frame": mesh,
         "obj_transform": r.obj_transform,
         "hand_side": r.hand_side,
         "hand_palm_m": r.hand_palm,
@@ -69,29 +91,34 @@ pub fn record_json(r: &Record) -> Value {
         "hand_vertices": r.hand_verts.as_ref().map(|v| v.len()),
         "hand_mesh": r.hand_mesh.as_ref().map(|p| p.display().to_string()),
         "intrinsics_fx_fy_cx_cy_px": r.intrinsics,
-        "bbox_x0_y0_w_h_px": r.bbox,
+        "crop_box_x0_y0_w_h_px": r.bbox,
     })
+}
+
+fn no_match(id: &Option<String>, n: usize) -> Error {
+    match id {
+        Some(id) => Error::Config(format!("--id {id}: no record of the split has this sample name or annotation id (the split has {n} records)")),
+        None => Error::Config(format!("no record to show (the split has {n} records)")),
+    }
 }
 
 /// Runs `hortbench inspect`.
 pub fn inspect(a: InspectArgs) -> Result<i32> {
     let src = a.data.source()?;
+    let kind = detect(&src)?;
     let records = match open(&src) {
         Ok(ds) => ds.records,
         // MOW's objects need no MANO: show them, and say what the hand needs.
-        Err(Error::Config(m)) if m.contains("--mano-dir") && src.dataset == DatasetName::Mow && detect(&src)? == LayoutKind::Raw => {
+        Err(Error::Config(m)) if m.contains("--mano-dir") && src.dataset == DatasetName::Mow && kind == LayoutKind::Raw => {
             eprintln!("note: {m}\nnote: showing the object side only");
             return inspect_mow_objects(&a, &src.root);
         }
         Err(e) => return Err(e),
     };
-    let picked: Vec<&Record> = records
-        .iter()
-        .filter(|r| a.id.as_ref().is_none_or(|id| &r.id == id || &r.ann_id == id))
-        .take(if a.limit == 0 { usize::MAX } else { a.limit })
-        .collect();
+    a.data.check_used(&src, kind, false, false)?;
+    let picked: Vec<&Record> = records.iter().filter(|r| a.id.as_ref().is_none_or(|id| &r.id == id || &r.ann_id == id)).take(a.max()).collect();
     if picked.is_empty() {
-        return Err(Error::Config(format!("no record matches (the split has {} records)", records.len())));
+        return Err(no_match(&a.id, records.len()));
     }
     let out: Vec<Value> = picked.into_iter().map(record_json).collect();
     println!("{}", serde_json::to_string_pretty(&out).expect("JSON"));
@@ -120,13 +147,18 @@ fn inspect_mow_objects(a: &InspectArgs, root: &std::path::Path) -> Result<i32> {
             "gt_mesh": o.model.display().to_string(),
             "gt_mesh_to_camera": o.to_camera,
             "gt_mesh_camera_frame": mesh_summary(&o.model, Some(&o.to_camera)),
+            "status": "ok",
+            "reason": "",
             "obj_transform": o.obj_transform,
             "intrinsics_fx_fy_cx_cy_px": o.intrinsics,
             "hand": "needs --mano-dir",
         }));
-        if a.limit != 0 && out.len() >= a.limit {
+        if out.len() >= a.max() {
             break;
         }
+    }
+    if out.is_empty() {
+        return Err(no_match(&a.id, list.len()));
     }
     println!("{}", serde_json::to_string_pretty(&out).expect("JSON"));
     Ok(0)

@@ -8,7 +8,8 @@
 //! up the split (its sha256).
 
 use crate::metrics::Metric;
-use crate::report::manifest::{self, Manifest};
+use crate::report::manifest;
+use crate::report::run_dir::{self, WriteMode};
 use crate::report::{Exporter, RunReport, store, write_run_dir};
 use crate::{Error, Result};
 use clap::Args;
@@ -21,30 +22,23 @@ pub struct MergeArgs {
     /// The shard run folders (each holds `run.toml` with a `[shard]` table).
     #[arg(required = true)]
     pub shard_dirs: Vec<PathBuf>,
-    /// The merged run folder to write.
+    /// The merged run folder to write (refused when it holds results).
     #[arg(long)]
     pub out: PathBuf,
+    /// Replace the results --out already holds.
+    #[arg(long)]
+    pub force: bool,
 }
 
 fn refuse(msg: String) -> Error {
     Error::Config(format!("merge refused: {msg}"))
 }
 
-/// The top-level manifest fields where two manifests differ.
-fn differing_fields(a: &Manifest, b: &Manifest) -> Vec<String> {
-    let (Ok(toml::Value::Table(x)), Ok(toml::Value::Table(y))) = (toml::Value::try_from(a), toml::Value::try_from(b)) else {
-        return vec!["(manifest)".into()];
-    };
-    let mut keys: Vec<&String> = x.keys().chain(y.keys()).collect();
-    keys.sort();
-    keys.dedup();
-    keys.into_iter().filter(|k| x.get(*k) != y.get(*k)).cloned().collect()
-}
-
 /// Merges shard run folders into one report (not written).
 pub fn merge_reports(dirs: &[PathBuf]) -> Result<RunReport> {
     let mut shards = Vec::new();
     for d in dirs {
+        crate::report::runs::require_method_dir(d)?;
         let m = manifest::read(&d.join("run.toml"))?;
         let Some(s) = m.shard else {
             return Err(refuse(format!("{} is not a shard run folder (its run.toml has no [shard] table)", d.display())));
@@ -71,10 +65,10 @@ pub fn merge_reports(dirs: &[PathBuf]) -> Result<RunReport> {
         y.shard = None;
         if x != y {
             return Err(refuse(format!(
-                "{} and {} have the same config hash but different manifests (fields: {})",
+                "{} and {} have the same config hash but different manifests ({})",
                 first_dir.display(),
                 d.display(),
-                differing_fields(&x, &y).join(", ")
+                manifest::differences_text(&manifest::differences(&x, &y), 6)
             )));
         }
         if let Some(other) = by_index.insert(s.index, d.clone()) {
@@ -147,6 +141,8 @@ pub fn merge(a: MergeArgs) -> Result<i32> {
         return Err(refuse(format!("--out {} is one of the shard folders", d.display())));
     }
     let report = merge_reports(&a.shard_dirs)?;
+    let mode = if a.force { WriteMode::Force } else { WriteMode::Fresh };
+    run_dir::plan(&a.out, &report.manifest, mode)?.apply()?;
     write_run_dir(&a.out, &report)?;
     let table = crate::report::markdown::MarkdownTable.render(&[&report])?;
     print!("{}", String::from_utf8_lossy(&table));

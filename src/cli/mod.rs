@@ -1,7 +1,6 @@
 //! The command line: one file per subcommand. Each returns the process exit
-//! code (0 clean, 1 a negative answer such as a regression in `compare`, 2
-//! when a sample failed without `--allow-failures`); errors
-//! (usage, I/O, broken configuration) also exit with 2, in `main.rs`.
+//! code ([`exit`]); errors (usage, I/O, broken configuration) exit with
+//! [`exit::ERROR`], in `main.rs`.
 
 pub mod compare;
 pub mod import;
@@ -21,9 +20,31 @@ pub mod validate;
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 
+/// The exit codes of every command (README, "Exit codes"), so that CI can
+/// tell a broken tool or configuration from a broken prediction folder.
+pub mod exit {
+    /// Everything done, nothing to report.
+    pub const CLEAN: i32 = 0;
+    /// A negative answer: a regression (`compare`), problems found
+    /// (`validate`, `import`, `splits verify`).
+    pub const NEGATIVE: i32 = 1;
+    /// A usage, I/O or configuration error: nothing (more) was scored.
+    pub const ERROR: i32 = 2;
+    /// The run finished and wrote its reports, but some samples are missing
+    /// or invalid (`run`, `sweep`; `--allow-failures` makes it 0).
+    pub const INCOMPLETE: i32 = 3;
+}
+
+/// The exit codes, as `--help` shows them.
+pub const EXIT_CODES_HELP: &str = "Exit codes:
+  0  clean
+  1  a negative answer (compare: regression; validate / import / splits verify: problems found)
+  2  usage, I/O or configuration error
+  3  the run finished, but some samples are missing or invalid (run, sweep; 0 with --allow-failures)";
+
 /// hortbench: reproducible benchmark runs of hand-held object reconstruction.
 #[derive(Parser, Debug)]
-#[command(name = "hortbench", version, about, long_about = None)]
+#[command(name = "hortbench", version, about, long_about = None, after_help = EXIT_CODES_HELP)]
 pub struct Cli {
     /// The subcommand.
     #[command(subcommand)]

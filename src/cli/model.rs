@@ -42,6 +42,7 @@ pub fn load_model(weights: &Path, preset: Preset, quiet: bool) -> Result<crate::
 
 /// Arguments of `hortbench predict`.
 #[derive(Args, Debug)]
+#[command(group = clap::ArgGroup::new("box").required(true).multiple(false))]
 pub struct PredictArgs {
     /// The RGB image (JPEG).
     #[arg(long)]
@@ -57,13 +58,16 @@ pub struct PredictArgs {
     /// Model preset.
     #[arg(long, value_enum, default_value_t = Preset::Full)]
     pub preset: Preset,
-    /// The hand–object box "x0,y0,w,h" in image pixels (made square ×1.25
-    /// as the official `process_bbox` does unless --box-is-crop).
-    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
-    pub bbox: Vec<f64>,
-    /// The box is already the final square crop.
-    #[arg(long)]
-    pub box_is_crop: bool,
+    /// The network's crop "x0,y0,w,h" in image pixels, used as it is: the
+    /// final square box, as `inspect` prints it (`crop_box_x0_y0_w_h_px`)
+    /// and `run --model hort` uses it.
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, group = "box", value_name = "X0,Y0,W,H")]
+    pub crop_box: Option<Vec<f64>>,
+    /// A hand–object detector's box "x0,y0,w,h" in image pixels: made
+    /// square about its centre and scaled ×1.25 (the official
+    /// `process_bbox`) to give the crop box.
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, group = "box", value_name = "X0,Y0,W,H")]
+    pub detection_box: Option<Vec<f64>>,
     /// Intrinsics "fx,fy,cx,cy" of the image: the hand is in this camera
     /// (official virtual crop camera). Without it, the hand is taken to be in
     /// the demo's crop camera (f = 4375, c = 112), as WiLoR + cam_t give it.
@@ -87,19 +91,35 @@ pub struct PredictArgs {
 
 /// Runs `hortbench predict`.
 pub fn predict(a: PredictArgs) -> Result<i32> {
-    if a.bbox.len() != 4 {
-        return Err(Error::Config("--bbox needs four numbers x0,y0,w,h".into()));
+    let (flag, given) = match (&a.crop_box, &a.detection_box) {
+        (Some(b), _) => ("--crop-box", b),
+        (None, Some(b)) => ("--detection-box", b),
+        (None, None) => unreachable!("clap requires one of the boxes"),
+    };
+    let box4: [f64; 4] = given.as_slice().try_into().map_err(|_| Error::Config(format!("{flag} needs four numbers x0,y0,w,h")))?;
+    if box4.iter().any(|v| !v.is_finite()) || box4[2] <= 0.0 || box4[3] <= 0.0 {
+        return Err(Error::Config(format!("{flag} {}: needs finite numbers and a positive width and height", given.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(","))));
     }
-    let mut bbox = [a.bbox[0], a.bbox[1], a.bbox[2], a.bbox[3]];
-    if !a.box_is_crop {
-        bbox = crate::datasets::crop::square(bbox, 1.25);
-    }
+    let bbox = if a.detection_box.is_some() { crate::datasets::crop::square(box4, 1.25) } else { box4 };
     let mode = match &a.intrinsics {
-        Some(k) if k.len() == 4 => CameraMode::Original([k[0], k[1], k[2], k[3]]),
-        Some(_) => return Err(Error::Config("--intrinsics needs four numbers fx,fy,cx,cy".into())),
+        Some(k) if k.len() == 4 && k.iter().all(|v| v.is_finite()) && k[0] > 0.0 && k[1] > 0.0 => CameraMode::Original([k[0], k[1], k[2], k[3]]),
+        Some(_) => return Err(Error::Config("--intrinsics needs four finite numbers fx,fy,cx,cy with fx, fy > 0".into())),
         None => CameraMode::Demo,
     };
     let img = RgbImage::read_jpeg(&a.image)?;
+    let (w, h) = (img.width as f64, img.height as f64);
+    if bbox[0] >= w || bbox[1] >= h || bbox[0] + bbox[2] <= 0.0 || bbox[1] + bbox[3] <= 0.0 {
+        return Err(Error::Config(format!(
+            "{flag}: the crop box [{:.1}, {:.1}, {:.1}, {:.1}] lies outside the {}×{} image {}",
+            bbox[0],
+            bbox[1],
+            bbox[2],
+            bbox[3],
+            img.width,
+            img.height,
+            a.image.display()
+        )));
+    }
     let hand = Hand::read_json(&a.hand)?;
     let model = load_model(&a.weights, a.preset, false)?;
     let size = model.config().image;
@@ -172,17 +192,34 @@ pub enum ModelCommand {
         /// A checkpoint to check.
         #[arg(long)]
         weights: Option<PathBuf>,
+        /// With --weights: on a mismatch, list every missing, unexpected and
+        /// mis-shaped key on stdout (exit 1) instead of the first few.
+        #[arg(long, requires = "weights")]
+        all_keys: bool,
     },
 }
 
 /// Runs `hortbench model`.
 pub fn model(a: ModelArgs) -> Result<i32> {
     match a.command {
-        ModelCommand::Info { preset, weights } => {
+        ModelCommand::Info { preset, weights, all_keys } => {
             let cfg = preset.config();
             let keys = Checkpoint::expected_keys(&cfg)?;
             if let Some(w) = &weights {
-                Checkpoint::load(w)?.check(&cfg)?;
+                match Checkpoint::load(w)?.check(&cfg) {
+                    Err(crate::model::hort::ModelError::Keys { path, preset, missing, unexpected, mismatched, .. }) if all_keys => {
+                        println!(
+                            "{}: does not match the `{preset}` HORT model: {} missing, {} unexpected, {} mis-shaped key(s){}",
+                            path.display(),
+                            missing.len(),
+                            unexpected.len(),
+                            mismatched.len(),
+                            crate::model::hort::checkpoint::list_keys(&missing, &unexpected, &mismatched, usize::MAX, &path, &preset)
+                        );
+                        return Ok(super::exit::NEGATIVE);
+                    }
+                    r => r?,
+                }
             }
             let f = cfg.flops();
             let g = |x: f64| x / 1e9;

@@ -221,6 +221,7 @@ pub fn execute(a: &PicturesArgs) -> Result<PicturesOutcome> {
     if !(a.max_error_mm.is_finite() && a.max_error_mm > 0.0) {
         return Err(Error::Config(format!("--max-error-mm must be a positive number of mm, not {}", a.max_error_mm)));
     }
+    crate::report::runs::require_method_dir(&a.run_dir)?;
     let m = manifest::read(&a.run_dir.join("run.toml"))?;
     let table = PerSampleTable::read(&a.run_dir.join("per_sample.csv"))?;
     table.column(&metric.id())?;

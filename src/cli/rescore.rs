@@ -3,6 +3,7 @@
 
 use crate::metrics::Metric;
 use crate::report::manifest;
+use crate::report::run_dir::{self, WriteMode};
 use crate::report::store;
 use crate::report::{Exporter, RunReport, write_run_dir};
 use crate::{Error, Result};
@@ -20,11 +21,15 @@ pub struct RescoreArgs {
     /// Where to write the rescored run (default: `<run_dir>/rescore`).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Replace an earlier rescore's results in the output folder.
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// Runs `hortbench rescore`.
 pub fn rescore(a: RescoreArgs) -> Result<i32> {
     let thresholds = super::parse_thresholds(&a.fscore_mm)?;
+    crate::report::runs::require_method_dir(&a.run_dir)?;
     let mut m = manifest::read(&a.run_dir.join("run.toml"))?;
     let store_path = a.run_dir.join(store::FILE_NAME);
     let (by_id, skipped) = store::read(&store_path, Some(&m.config_hash))?;
@@ -50,6 +55,8 @@ pub fn rescore(a: RescoreArgs) -> Result<i32> {
         manifest: m,
     };
     let out = a.out.unwrap_or_else(|| a.run_dir.join("rescore"));
+    let mode = if a.force { WriteMode::Force } else { WriteMode::Fresh };
+    run_dir::plan(&out, &report.manifest, mode)?.apply()?;
     write_run_dir(&out, &report)?;
     let table = crate::report::markdown::MarkdownTable.render(&[&report])?;
     print!("{}", String::from_utf8_lossy(&table));

@@ -43,6 +43,7 @@ pub fn splits(a: SplitsArgs) -> Result<i32> {
             let spec = split_spec(src.dataset, &src.split)?;
             let kind = detect(&src)?;
             let ds = open(&src)?;
+            d.check_used(&src, kind, false, false)?;
             let count = ds.records.len();
             let ok = count == spec.expected_count && ds.split_hash == spec.sha256_sorted_ids;
             println!("split      {}", spec.name);

@@ -10,14 +10,14 @@
 //! store of `run`), tagged with a config hash that includes the sweep
 //! parameters; `--resume` reuses them and scores only what is missing.
 
-use super::run::RunArgs;
+use super::run::{BuiltinArgs, ContactArgs, OutputArgs, ProtocolArgs, SplitArgs};
 use crate::datasets::hands::ManoDir;
 use crate::datasets::synth_hand::SynthMano;
 use crate::eval::{Job, SampleFailure, SampleResult, Status, evaluate_with_inputs};
 use crate::metrics::Metric;
-use crate::predictors::builtin::BuiltinOptions;
-use crate::predictors::{Predictor, by_name};
+use crate::predictors::Predictor;
 use crate::report::manifest::{Manifest, MethodInfo, config_hash, protocol_of};
+use crate::report::run_dir;
 use crate::report::store::{self, Appender};
 use crate::report::{RunReport, write_run_dir};
 use crate::sweep::report::{Cell, HandStats, NoiseInfo, Sweep, SweepManifest, exporters, has_failures};
@@ -26,33 +26,46 @@ use crate::{Error, Result};
 use clap::Args;
 use rayon::prelude::*;
 use std::collections::{BTreeMap, BTreeSet};
-use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// The predictors a sweep scores when none is named.
 pub const DEFAULT_PREDICTORS: [&str; 2] = ["palm-sphere", "hand-sphere"];
 
-/// Arguments of `hortbench sweep`: those of `run` (dataset, scoring, output,
-/// `--resume`, …) plus the noise. `--predictor` defaults to palm-sphere and
-/// hand-sphere; `--predictions` is refused (files cannot react to the hand).
+/// Arguments of `hortbench sweep`: the dataset, predictor, protocol, contact
+/// and output options it shares with `run`, plus the noise. Only what the
+/// sweep uses is listed: prediction files (which cannot react to the
+/// perturbed hand), the built-in model, events, shards and baselines are
+/// `run`'s.
 #[derive(Args, Debug, Clone)]
 pub struct SweepArgs {
-    /// Dataset, scoring and output options, as for `run`.
+    /// The dataset split.
     #[command(flatten)]
-    pub run: RunArgs,
+    pub data: SplitArgs,
+    /// The hand-conditioned predictors.
+    #[command(flatten)]
+    pub builtin: BuiltinArgs,
+    /// The scoring protocol.
+    #[command(flatten)]
+    pub protocol: ProtocolArgs,
+    /// The contact metrics (against the GT hand mesh).
+    #[command(flatten)]
+    pub contact: ContactArgs,
+    /// Output and execution.
+    #[command(flatten)]
+    pub output: OutputArgs,
     /// Hand-pose noise σ values in radians, comma-separated.
-    #[arg(long, value_delimiter = ',', default_value = "0,0.1,0.5")]
+    #[arg(long, value_delimiter = ',', default_value = "0,0.1,0.5", help_heading = "Noise")]
     pub noise: Vec<f64>,
     /// Sweep seeds of the noise draws, comma-separated (the scoring keeps --seed).
-    #[arg(long, value_delimiter = ',', default_value = "0,1,2")]
+    #[arg(long, value_delimiter = ',', default_value = "0,1,2", help_heading = "Noise")]
     pub seeds: Vec<u64>,
     /// Perturb the 3 global-rotation values too (true) or only the 45 articulation values (false).
-    #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
+    #[arg(long, default_value_t = true, action = clap::ArgAction::Set, help_heading = "Noise")]
     pub noise_global: bool,
     /// What σ is the standard deviation of: each axis-angle component, or
     /// each joint's rotation (RMS angle; σ/√3 per component).
-    #[arg(long, value_enum, default_value_t = NoiseUnit::Component)]
+    #[arg(long, value_enum, default_value_t = NoiseUnit::Component, help_heading = "Noise")]
     pub noise_unit: NoiseUnit,
 }
 
@@ -84,34 +97,26 @@ fn sorted_unique_sigmas(v: &[f64]) -> Result<Vec<f64>> {
     Ok(s.into_iter().map(|x| if x == 0.0 { 0.0 } else { x }).collect())
 }
 
-fn predictors(a: &RunArgs) -> Result<Vec<Box<dyn Predictor>>> {
-    if a.predictions.is_some() {
-        return Err(Error::Config(
-            "sweep: --predictions is not supported: prediction files cannot react to the perturbed hand; use --predictor".into(),
-        ));
-    }
-    let opts = BuiltinOptions { points: a.builtin_points, noise_mm: a.noise_mm, sphere_radius_mm: a.sphere_radius_mm };
+fn predictors(a: &BuiltinArgs) -> Result<Vec<Box<dyn Predictor>>> {
     let names: Vec<String> =
         if a.predictor.is_empty() { DEFAULT_PREDICTORS.iter().map(|s| s.to_string()).collect() } else { a.predictor.clone() };
-    let mut out = Vec::new();
+    let out = a.build(&names)?;
     let mut seen = BTreeSet::new();
-    for n in names {
-        let p = by_name(n.trim(), &opts)?;
+    for p in &out {
         if !seen.insert(p.name()) {
             return Err(Error::Config(format!("method `{}` is given twice", p.name())));
         }
-        out.push(p);
     }
     Ok(out)
 }
 
 /// The hand model of a dataset: synth-MANO for `synth`, else the MANO
 /// models of `--mano-dir` (loaded now, so a bad file stops the sweep).
-fn hand_model(a: &RunArgs, dataset: &crate::datasets::Dataset) -> Result<HandModel> {
+fn hand_model(a: &SplitArgs, dataset: &crate::datasets::Dataset) -> Result<HandModel> {
     if dataset.name == "synth" {
         return Ok(HandModel::Synth(Box::new(SynthMano::build())));
     }
-    let dir = a.data.mano_dir.clone().ok_or_else(|| {
+    let dir = a.mano_dir.clone().ok_or_else(|| {
         Error::Config(format!("sweep on {}: the hands are regenerated with MANO: pass --mano-dir with MANO_RIGHT.pkl and MANO_LEFT.pkl", dataset.name))
     })?;
     let mano = std::sync::Arc::new(ManoDir::new(Some(dir)));
@@ -131,44 +136,32 @@ fn cell_name(spec: &NoiseSpec) -> String {
 
 /// Runs `hortbench sweep` and writes its files; returns what it wrote.
 pub fn execute(a: &SweepArgs) -> Result<SweepOutcome> {
-    let r = &a.run;
-    if r.gt_points == 0 || r.pred_points == 0 || r.builtin_points == 0 {
-        return Err(Error::Config("--gt-points, --pred-points and --builtin-points must be at least 1".into()));
-    }
-    if r.seed > i64::MAX as u64 {
-        return Err(Error::Config(format!("--seed must be at most {}", i64::MAX)));
-    }
+    let thresholds = super::run::check_protocol(&a.protocol)?;
     let sigmas = sorted_unique_sigmas(&a.noise)?;
     let mut seeds = a.seeds.clone();
     seeds.sort_unstable();
     if seeds.is_empty() || seeds.windows(2).any(|w| w[0] == w[1]) {
         return Err(Error::Config("--seeds: give at least one seed, none twice".into()));
     }
-    if r.shard.is_some() {
-        return Err(Error::Config("--shard applies to `run` only; the sweep scores the whole split".into()));
-    }
-    let thresholds = super::parse_thresholds(&r.fscore_mm)?;
     // Contact (--contact) is scored against the GT hand mesh, as in `run`.
-    let contact = super::run::contact_options(r)?;
+    let contact = super::run::contact_options(&a.contact, false)?;
     let mut metrics = Metric::standard(&thresholds);
     if contact.is_some() {
         metrics.extend(Metric::CONTACT);
     }
-    let preds = predictors(r)?;
-    let (mut dataset, generator) = super::run::load_dataset(&r.data)?;
-    super::run::apply_limit(&mut dataset, r.limit);
-    let model = hand_model(r, &dataset)?;
-    let cfg = super::run::eval_config(r, contact);
+    let preds = predictors(&a.builtin)?;
+    let super::run::Loaded { mut dataset, generator, source, kind } = super::run::load_dataset(&a.data)?;
+    a.data.check_used(&source, kind, dataset.name != "synth", !a.output.no_gt_cache)?;
+    super::run::apply_limit(&mut dataset, a.output.limit);
+    let model = hand_model(&a.data, &dataset)?;
+    let cfg = super::run::eval_config(&a.protocol, &a.output, &a.data, contact);
     let dinfo = super::run::dataset_info(&dataset, generator);
-    let base = r.out.join(format!("{}-{}-sweep", dataset.name, dataset.split));
+    let base = a.output.out.join(format!("{}-{}-sweep", dataset.name, dataset.split));
     let specs: Vec<NoiseSpec> =
         sigmas.iter().flat_map(|&sigma| seeds.iter().map(move |&seed| NoiseSpec { sigma, seed, global: a.noise_global, unit: a.noise_unit })).collect();
 
     // One job per (setting, method), setting-major.
-    let mut jobs = Vec::new();
-    let mut manifests = Vec::new();
-    let mut appenders = Vec::new();
-    let mut done_count = 0usize;
+    let mut cells_planned = Vec::new();
     for spec in &specs {
         for p in &preds {
             let mut params = p.params();
@@ -181,40 +174,53 @@ pub fn execute(a: &SweepArgs) -> Result<SweepOutcome> {
             let method = MethodInfo { name: p.name(), params };
             let hash = config_hash(&cfg, &method, &dinfo);
             let dir = base.join("cells").join(cell_name(spec)).join(&method.name);
-            let store_path = dir.join(store::FILE_NAME);
-            let done = store::prepare(&store_path, &hash, r.resume)?;
-            done_count += done.len();
-            let clouds_dir = r.save_clouds.then(|| dir.join("clouds"));
-            if let Some(c) = &clouds_dir {
-                std::fs::create_dir_all(c).map_err(|e| Error::io(c, e))?;
-            }
-            appenders.push(Appender::open(&store_path, &hash)?);
-            manifests.push(Manifest {
-                hortbench_version: crate::VERSION.into(),
-                git_revision: crate::GIT_REVISION.into(),
-                config_hash: hash,
-                eval: cfg.clone(),
-                fscore_thresholds_mm: thresholds.iter().map(|&t| t as f64 / 1000.0).collect(),
-                method,
-                dataset: dinfo.clone(),
-                protocol: protocol_of(&cfg),
-                extra_predictions: Vec::new(),
-                shard: None,
-            });
-            jobs.push(Job { predictor: p.as_ref(), done, clouds_dir });
+            cells_planned.push((
+                dir,
+                Manifest {
+                    hortbench_version: crate::VERSION.into(),
+                    git_revision: crate::GIT_REVISION.into(),
+                    config_hash: hash,
+                    eval: cfg.clone(),
+                    fscore_thresholds_mm: thresholds.iter().map(|&t| t as f64 / 1000.0).collect(),
+                    method,
+                    dataset: dinfo.clone(),
+                    protocol: protocol_of(&cfg),
+                    extra_predictions: Vec::new(),
+                    shard: None,
+                },
+            ));
         }
     }
-    if !r.quiet && r.resume {
+    // Every cell is checked before any is written; a finished sweep's own
+    // files count as results too.
+    let mode = a.output.write_mode();
+    if mode == run_dir::WriteMode::Fresh && base.join("sweep.toml").is_file() {
+        return Err(Error::Config(format!(
+            "{} holds a finished sweep; pass --resume to keep what still matches this configuration, --force to replace it, or choose another --out",
+            base.display()
+        )));
+    }
+    let plans = run_dir::plan_all(&cells_planned, mode)?;
+    let mut jobs = Vec::new();
+    let mut manifests = Vec::new();
+    let mut appenders = Vec::new();
+    let mut done_count = 0usize;
+    for (k, plan) in plans.iter().enumerate() {
+        let done = plan.apply()?;
+        done_count += done.len();
+        let clouds_dir = a.output.save_clouds.then(|| plan.dir.join("clouds"));
+        if let Some(c) = &clouds_dir {
+            std::fs::create_dir_all(c).map_err(|e| Error::io(c, e))?;
+        }
+        appenders.push(Appender::open(&plan.dir.join(store::FILE_NAME), &plan.manifest.config_hash)?);
+        manifests.push(plan.manifest.clone());
+        jobs.push(Job { predictor: preds[k % preds.len()].as_ref(), done, clouds_dir });
+    }
+    if !a.output.quiet && a.output.resume {
         eprintln!("sweep: resuming with {done_count} of {} scored cell samples", jobs.len() * dataset.records.len());
     }
 
-    let pool = {
-        let mut b = rayon::ThreadPoolBuilder::new();
-        if let Some(t) = r.threads {
-            b = b.num_threads(t.max(1));
-        }
-        b.build().map_err(|e| Error::Config(format!("thread pool: {e}")))?
-    };
+    let pool = a.output.pool()?;
     // E_h of every (setting, record): cheap, always recomputed.
     let hands: Vec<Vec<std::result::Result<HandStats, String>>> = pool.install(|| {
         specs
@@ -235,25 +241,17 @@ pub fn execute(a: &SweepArgs) -> Result<SweepOutcome> {
             .collect()
     });
 
-    let bar = if !r.quiet && std::io::stderr().is_terminal() {
-        let b = indicatif::ProgressBar::new(dataset.records.len() as u64);
-        b.set_style(
-            indicatif::ProgressStyle::with_template("{prefix} [{bar:40}] {pos}/{len} samples, {elapsed} elapsed, eta {eta}")
-                .expect("valid template")
-                .progress_chars("=> "),
-        );
-        b.set_prefix(format!("sweeping {}", dataset.name));
-        b
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
+    let bar = super::run::progress_bar(a.output.quiet, dataset.records.len(), &format!("sweeping {}", dataset.name));
     let np = preds.len();
     let input = |k: usize, rec: &crate::datasets::Record| -> std::result::Result<Option<crate::datasets::Record>, SampleFailure> {
         noisy_hand(&model, rec, specs[k / np]).map(|h| h.input).map_err(|m| SampleFailure::new(Status::Invalid, format!("hand noise: {m}")))
     };
     let computed = AtomicUsize::new(0);
     let append_errors = std::sync::Mutex::new(Vec::new());
-    let on_result = |k: usize, res: &SampleResult| {
+    let on_result = |k: usize, res: &SampleResult, fresh: bool| {
+        if !fresh {
+            return;
+        }
         computed.fetch_add(1, Ordering::Relaxed);
         if let Err(e) = appenders[k].append(res) {
             append_errors.lock().expect("lock").push(e.to_string());
@@ -279,7 +277,7 @@ pub fn execute(a: &SweepArgs) -> Result<SweepOutcome> {
             extra_predictions: Vec::new(),
             manifest,
         };
-        write_run_dir(&base.join("cells").join(cell_name(&spec)).join(&report.method), &report)?;
+        write_run_dir(&plans[k].dir, &report)?;
         cells.push(Cell { spec, setting: k / np, report });
     }
     let notes = BTreeMap::from([
@@ -322,12 +320,9 @@ pub fn execute(a: &SweepArgs) -> Result<SweepOutcome> {
 
 /// Runs `hortbench sweep` from the command line.
 pub fn sweep(a: SweepArgs) -> Result<i32> {
-    if a.run.save_baseline.is_some() {
-        return Err(crate::Error::Config("--save-baseline applies to `hortbench run`, not to `sweep`".into()));
-    }
     let out = execute(&a)?;
     print!("{}", out.table);
-    if !a.run.quiet {
+    if !a.output.quiet {
         eprintln!("wrote {}", out.dir.display());
     }
     let failed = has_failures(&out.sweep);
@@ -336,5 +331,5 @@ pub fn sweep(a: SweepArgs) -> Result<i32> {
         eprintln!("sigma {} seed {}:", c.spec.sigma, c.spec.seed);
         super::run::report_failures(std::slice::from_ref(&c.report), 10);
     }
-    Ok(if failed && !a.run.allow_failures { 2 } else { 0 })
+    Ok(if failed && !a.output.allow_failures { super::exit::INCOMPLETE } else { super::exit::CLEAN })
 }

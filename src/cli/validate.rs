@@ -29,14 +29,16 @@ pub struct SourceArgs {
     #[command(flatten)]
     pub data: SplitArgs,
     /// Worker threads (default: one per core).
-    #[arg(long)]
+    #[arg(long, value_parser = super::run::parse_count)]
     pub threads: Option<usize>,
 }
 
 impl SourceArgs {
     /// Loads the split exactly as `run` does with the same dataset options.
     pub fn dataset(&self) -> Result<Dataset> {
-        Ok(super::run::load_dataset(&self.data)?.0)
+        let l = super::run::load_dataset(&self.data)?;
+        self.data.check_used(&l.source, l.kind, false, false)?;
+        Ok(l.dataset)
     }
 
     /// Scans and validates the source; returns the dataset with the result.
@@ -46,7 +48,7 @@ impl SourceArgs {
         let pool = {
             let mut b = rayon::ThreadPoolBuilder::new();
             if let Some(t) = self.threads {
-                b = b.num_threads(t.max(1));
+                b = b.num_threads(t);
             }
             b.build().map_err(|e| Error::Config(format!("thread pool: {e}")))?
         };

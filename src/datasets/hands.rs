@@ -81,6 +81,11 @@ impl ManoDir {
             .map_err(|m| Error::Config(m.clone()))
     }
 
+    /// Whether a model was asked for (so a given `--mano-dir` was used).
+    pub fn was_used(&self) -> bool {
+        self.right.get().is_some() || self.left.get().is_some()
+    }
+
     /// The folder, when given.
     pub fn dir(&self) -> Option<&Path> {
         self.dir.as_deref()

@@ -174,8 +174,9 @@ fn parse_annotation(path: &Path, i: usize, a: &Value) -> Result<(String, Record)
 
 /// Loads the records of the split ids from a dataset in this layout.
 ///
-/// A split id without an annotation, a duplicate annotation id or a malformed
-/// field is an error naming the file and field. Mesh files are only checked
+/// A split id without an annotation or a duplicate annotation id is an
+/// error naming the file and field; a malformed field of one annotation
+/// makes that sample unavailable (reported `invalid` with the field named). Mesh files are only checked
 /// when a sample is scored (a missing mesh is that sample's status).
 pub fn load(root: &Path, layout: &Layout) -> Result<Dataset> {
     let ann_path = layout.annotation_path(root);
@@ -205,7 +206,24 @@ pub fn load(root: &Path, layout: &Layout) -> Result<Dataset> {
     }
     let mut by_id: BTreeMap<String, Record> = BTreeMap::new();
     for (i, a) in anns.iter().enumerate() {
-        let (id, mut rec) = parse_annotation(&ann_path, i, a)?;
+        // A malformed field makes its sample `invalid` (with the error as the
+        // reason), not the whole split; without a readable `id` the
+        // annotation cannot be told apart, and that is an error.
+        let (id, mut rec) = match parse_annotation(&ann_path, i, a) {
+            Ok(x) => x,
+            Err(e) => {
+                let Some(n) = a.get("id").and_then(Value::as_u64) else { return Err(e) };
+                let id = format!("{n:08}");
+                let name = a.get("image_id").and_then(Value::as_u64).and_then(|iid| names.get(&iid).cloned()).unwrap_or_else(|| id.clone());
+                (id.clone(), Record::unavailable(&name, &id, e.to_string()))
+            }
+        };
+        if rec.unavailable.is_some() {
+            if by_id.insert(id.clone(), rec).is_some() {
+                return Err(Error::field(&ann_path, format!("annotations[{i}].id"), format!("duplicate annotation id {id}")));
+            }
+            continue;
+        }
         let image_id = match a.get("image_id") {
             None => id.parse::<u64>().expect("an 8-digit id"),
             Some(v) => v
@@ -228,6 +246,10 @@ pub fn load(root: &Path, layout: &Layout) -> Result<Dataset> {
         let mut rec = by_id.remove(id).ok_or_else(|| {
             Error::format(&split_path, format!("split id {id} has no annotation in {}", ann_path.display()))
         })?;
+        if rec.unavailable.is_some() {
+            records.push(rec);
+            continue;
+        }
         match &layout.gt_mesh {
             GtMeshRule::PerSample(dir) => rec.gt_mesh = root.join(dir).join(format!("{}.obj", rec.id)),
             GtMeshRule::ModelPosed { models_dir, file } => {

@@ -27,6 +27,33 @@ pub fn read_mesh(path: &Path) -> Result<TriMesh> {
     }
 }
 
+/// Parses the bytes of an `.obj` or `.ply` file (by the extension of `path`,
+/// which errors name).
+pub fn parse_mesh(path: &Path, bytes: &[u8]) -> Result<TriMesh> {
+    match extension(path).as_str() {
+        "obj" => obj::parse_mesh(bytes).map_err(|m| Error::format(path, m)),
+        "ply" => ply::parse_mesh(path, bytes),
+        other => Err(Error::format(path, format!("unsupported mesh extension `.{other}` (expected .obj or .ply)"))),
+    }
+}
+
+/// The sha256 of a file's content, in hex (read in blocks: checkpoints are large).
+pub fn sha256_file(path: &Path) -> Result<String> {
+    use sha2::{Digest, Sha256};
+    use std::io::Read;
+    let mut f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut h = Sha256::new();
+    let mut buf = vec![0u8; 1 << 20];
+    loop {
+        let n = f.read(&mut buf).map_err(|e| Error::io(path, e))?;
+        if n == 0 {
+            break;
+        }
+        h.update(&buf[..n]);
+    }
+    Ok(crate::datasets::split::hex(&h.finalize()))
+}
+
 /// The lower-case extension of `path` ("" when it has none).
 pub fn extension(path: &Path) -> String {
     path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase()

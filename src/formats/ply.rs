@@ -83,8 +83,13 @@ fn parse(path: &Path, bytes: &[u8], want_faces: bool) -> Result<Parsed> {
 
 /// Reads a triangle mesh; a PLY without faces is an error.
 pub fn read_mesh(path: &Path) -> Result<TriMesh> {
-    let bytes = crate::error::read_file(path)?;
-    let p = parse(path, &bytes, true)?;
+    parse_mesh(path, &crate::error::read_file(path)?)
+}
+
+/// Parses the bytes of a PLY triangle mesh (`path` names it in errors); a
+/// PLY without faces is an error.
+pub fn parse_mesh(path: &Path, bytes: &[u8]) -> Result<TriMesh> {
+    let p = parse(path, bytes, true)?;
     if p.faces.is_empty() {
         return Err(Error::format(path, format!("PLY has no faces ({} vertices)", p.vertices.len())));
     }

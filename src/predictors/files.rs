@@ -41,6 +41,7 @@ pub struct FilePredictions {
     name: String,
     by_id: BTreeMap<String, Vec<PathBuf>>,
     hands: BTreeMap<String, Vec<PathBuf>>,
+    unit_check: bool,
 }
 
 /// Splits a mesh file name of [`MESH_DIR`] into (id, is_hand), for
@@ -98,7 +99,14 @@ impl FilePredictions {
             files.sort();
         }
         let name = name.unwrap_or_else(|| dir.file_name().and_then(|s| s.to_str()).unwrap_or("predictions").to_string());
-        Ok(FilePredictions { dir: dir.to_path_buf(), name, by_id, hands })
+        Ok(FilePredictions { dir: dir.to_path_buf(), name, by_id, hands, unit_check: true })
+    }
+
+    /// Turns the unit rule of `validate` off (`run --no-unit-check`): files
+    /// whose scale looks like cm or mm are then scored as they are.
+    pub fn without_unit_check(mut self) -> Self {
+        self.unit_check = false;
+        self
     }
 }
 
@@ -155,9 +163,13 @@ impl Predictor for FilePredictions {
         self.name.clone()
     }
     fn params(&self) -> BTreeMap<String, String> {
-        BTreeMap::from([("dir".into(), self.dir.display().to_string())])
+        BTreeMap::from([("dir".into(), self.dir.display().to_string()), ("unit_check".into(), self.unit_check.to_string())])
     }
-    fn predict(&self, record: &Record, _gt: &TriMesh, _seed: u64) -> std::result::Result<PredictedCloud, SampleFailure> {
+    fn input_files(&self, record: &Record) -> Vec<PathBuf> {
+        let files = self.by_id.get(&record.id).into_iter().flatten();
+        files.chain(self.hands.get(&record.id).into_iter().flatten()).cloned().collect()
+    }
+    fn predict(&self, record: &Record, gt: &TriMesh, _seed: u64) -> std::result::Result<PredictedCloud, SampleFailure> {
         let hands = self.hands.get(&record.id).map(Vec::as_slice).unwrap_or_default();
         match self.by_id.get(&record.id).map(Vec::as_slice) {
             None | Some([]) => Err(SampleFailure::new(
@@ -172,7 +184,17 @@ impl Predictor for FilePredictions {
                         return Err(SampleFailure::new(Status::Invalid, format!("duplicate hand meshes for id {}: {}", record.id, file_names(many))));
                     }
                 };
-                read_prediction(one, hand).map_err(|m| SampleFailure::new(Status::Invalid, m))
+                let pred = read_prediction(one, hand).map_err(|m| SampleFailure::new(Status::Invalid, m))?;
+                // Placed here too (the scorer places again with the run's
+                // options), so that a failure names the file.
+                let placed = crate::placement::place(&pred, record, crate::placement::PlacementOptions::default())
+                    .map_err(|m| SampleFailure::new(Status::Invalid, format!("{}: {m}", one.display())))?;
+                if self.unit_check
+                    && let Some(why) = super::import::unit_problem(one, &pred, &placed.points, gt, record, None)
+                {
+                    return Err(SampleFailure::new(Status::Invalid, why));
+                }
+                Ok(pred)
             }
             Some(many) => Err(SampleFailure::new(Status::Invalid, format!("duplicate predictions for id {}: {}", record.id, file_names(many)))),
         }

@@ -33,7 +33,9 @@ use std::sync::OnceLock;
 /// The model predictor.
 pub struct HortPredictor {
     model: Hort,
+    name: String,
     weights: String,
+    weights_sha256: Option<String>,
     dataset: String,
     root: Option<PathBuf>,
     unmirror: bool,
@@ -44,7 +46,22 @@ pub struct HortPredictor {
 impl HortPredictor {
     /// A predictor running `model` (loaded from `weights`) on `dataset` under `root`.
     pub fn new(model: Hort, weights: String, dataset: String, root: Option<PathBuf>, unmirror: bool) -> Self {
-        HortPredictor { model, weights, dataset, root, unmirror, hands: None, out_dir: OnceLock::new() }
+        HortPredictor { model, name: "hort".into(), weights, weights_sha256: None, dataset, root, unmirror, hands: None, out_dir: OnceLock::new() }
+    }
+
+    /// Records the checkpoint's sha256 (a parameter, so that two checkpoints
+    /// never share a run identity).
+    pub fn with_weights_sha256(mut self, sha: String) -> Self {
+        self.weights_sha256 = Some(sha);
+        self
+    }
+
+    /// Names the method (`run --model hort --method NAME`; default `hort`).
+    pub fn with_name(mut self, name: Option<String>) -> Self {
+        if let Some(n) = name {
+            self.name = n;
+        }
+        self
     }
 
     /// Takes the input hands from `<dir>/<id>.json` (the `predict --hand`
@@ -186,21 +203,40 @@ pub fn camera_cloud(pred: &crate::formats::hort_json::HortPrediction, r: crate::
 
 impl Predictor for HortPredictor {
     fn name(&self) -> String {
-        "hort".into()
+        self.name.clone()
     }
 
     fn params(&self) -> BTreeMap<String, String> {
-        BTreeMap::from([
+        let mut p = BTreeMap::from([
             ("weights".into(), self.weights.clone()),
             ("preset".into(), self.model.config().name.clone()),
             ("hand".into(), self.hands.as_ref().map_or("gt".to_string(), |d| format!("files {}", d.display()))),
             ("crop_camera".into(), "virtual (official GT-hand test-time camera)".into()),
             ("unmirror".into(), self.unmirror.to_string()),
-        ])
+        ]);
+        if let Some(sha) = &self.weights_sha256 {
+            p.insert("weights_sha256".into(), sha.clone());
+        }
+        p
     }
 
     fn set_output_dir(&self, dir: &Path) {
         let _ = self.out_dir.set(dir.join("predictions"));
+    }
+
+    fn input_files(&self, record: &Record) -> Vec<PathBuf> {
+        let mut out = Vec::new();
+        if let Some(dir) = &self.hands {
+            out.push(dir.join(format!("{}.json", record.id)));
+        }
+        // The synthetic benchmark's image is rendered from the record and its GT mesh.
+        if self.dataset != "synth"
+            && let Some(root) = &self.root
+            && let Some(img) = image_candidates(&self.dataset, root, &record.id).into_iter().find(|p| p.is_file())
+        {
+            out.push(img);
+        }
+        out
     }
 
     fn predict(&self, record: &Record, gt: &TriMesh, _run_seed: u64) -> Result<PredictedCloud, SampleFailure> {

@@ -242,8 +242,11 @@ impl UnitCheck {
     }
 }
 
-fn quantile(sorted: &[f64], q: f64) -> f64 {
-    sorted[((sorted.len() - 1) as f64 * q).round() as usize]
+/// The element of rank round((n−1)·q) (what indexing the sorted values
+/// gives), by selection: linear time, the column's order is not needed.
+fn quantile(values: &mut [f64], q: f64) -> f64 {
+    let k = ((values.len() - 1) as f64 * q).round() as usize;
+    *values.select_nth_unstable_by(k, f64::total_cmp).1
 }
 
 fn diag(lo: [f64; 3], hi: [f64; 3]) -> f64 {
@@ -260,10 +263,9 @@ pub fn unit_check(points: &[[f32; 3]], camera_frame: bool, gt_mesh: &crate::geom
     let mut med = [0.0; 3];
     for k in 0..3 {
         let mut c: Vec<f64> = points.iter().map(|p| p[k] as f64).collect();
-        c.sort_by(f64::total_cmp);
-        lo[k] = quantile(&c, 0.02);
-        hi[k] = quantile(&c, 0.98);
-        med[k] = quantile(&c, 0.5);
+        lo[k] = quantile(&mut c, 0.02);
+        hi[k] = quantile(&mut c, 0.98);
+        med[k] = quantile(&mut c, 0.5);
     }
     let mut glo = [f64::INFINITY; 3];
     let mut ghi = [f64::NEG_INFINITY; 3];
@@ -406,6 +408,28 @@ impl Validation {
     }
 }
 
+/// The unit rule ([`unit_check`]) applied to one prediction file: `None`
+/// when its scale looks like metres, else what it looks like, naming the
+/// file and the fix. `units` is the `--units` of an import (`None` in `run`).
+pub fn unit_problem(
+    file: &Path,
+    pred: &PredictedCloud,
+    placed: &[[f32; 3]],
+    gt: &crate::geometry::TriMesh,
+    record: &Record,
+    units: Option<Units>,
+) -> Option<String> {
+    let camera_frame = !matches!(pred, PredictedCloud::Hort(_));
+    let u = unit_check(placed, camera_frame, gt, record.hand_palm);
+    let unit = u.suspected()?;
+    let pos = u.position_ratio.map(|r| format!(", its median point {r:.0}× as far from the camera as the GT palm")).unwrap_or_default();
+    let fix = match units {
+        Some(units) => format!(" (after --units {}); import with --units {unit} if the whole source is in {unit}", units.as_str()),
+        None => format!("; convert it with `hortbench import --units {unit}`, or pass --no-unit-check to score it as it is"),
+    };
+    Some(format!("{}: looks like {unit}: the prediction's extent is {:.0}× the GT object's{pos}{fix}", file.display(), u.extent_ratio))
+}
+
 /// Checks the single file of an id: readable, right shape, plausible unit
 /// (`skipped` says why the unit check could not run, when it could not).
 fn check(record: &Record, file: &Path, hand: Option<&Path>, units: Units, skipped: &mut Option<String>) -> std::result::Result<PredictedCloud, Problem> {
@@ -416,19 +440,8 @@ fn check(record: &Record, file: &Path, hand: Option<&Path>, units: Units, skippe
     match gt_mesh(record) {
         Err(why) => *skipped = Some(why),
         Ok(gt) => {
-            let camera_frame = !matches!(pred, PredictedCloud::Hort(_));
-            let u = unit_check(&placed.points, camera_frame, &gt, record.hand_palm);
-            if let Some(unit) = u.suspected() {
-                let pos = u.position_ratio.map(|r| format!(", its median point {r:.0}× as far from the camera as the GT palm")).unwrap_or_default();
-                return Err(problem(
-                    ProblemClass::Units,
-                    format!(
-                        "{}: looks like {unit}: the prediction's extent is {:.0}× the GT object's{pos} (after --units {}); import with --units {unit} if the whole source is in {unit}",
-                        file.display(),
-                        u.extent_ratio,
-                        units.as_str(),
-                    ),
-                ));
+            if let Some(detail) = unit_problem(file, &pred, &placed.points, &gt, record, Some(units)) {
+                return Err(problem(ProblemClass::Units, detail));
             }
         }
     }

@@ -29,6 +29,12 @@ pub trait Predictor: Send + Sync {
     fn extra_ids(&self, _split_ids: &BTreeSet<&str>) -> Vec<String> {
         Vec::new()
     }
+    /// The files this source reads to predict `record` (their content is
+    /// part of the sample's input digest, [`crate::eval::RecordInputs`]);
+    /// none for predictions computed from the record alone.
+    fn input_files(&self, _record: &Record) -> Vec<std::path::PathBuf> {
+        Vec::new()
+    }
     /// Tells the predictor its run folder (before any `predict`), for
     /// sources that write files of their own (the HORT model's JSON outputs).
     fn set_output_dir(&self, _dir: &std::path::Path) {}

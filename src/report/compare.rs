@@ -160,32 +160,36 @@ impl RunDiff {
 pub fn check_comparable(new: &StoredRun, base: &StoredRun) -> Result<Vec<String>> {
     let (n, b) = (&new.manifest, &base.manifest);
     let what = format!("{} ({}) against baseline {}", new.summary.method, new.dir.display(), base.dir.display());
-    let refuse = |field: &str, a: &dyn std::fmt::Debug, c: &dyn std::fmt::Debug| {
-        Err(Error::Config(format!("cannot compare {what}: {field} differs (new {a:?}, baseline {c:?}); compare runs of one dataset, split and protocol")))
+    let refuse = |field: &str, diffs: Vec<super::manifest::Difference>| {
+        Err(Error::Config(format!(
+            "cannot compare {what}: {field} differs (new vs baseline: {}); compare runs of one dataset, split and protocol",
+            super::manifest::differences_text(&diffs, 6)
+        )))
     };
+    let d = super::manifest::differences;
     if n.dataset.name != b.dataset.name {
-        return refuse("dataset", &n.dataset.name, &b.dataset.name);
+        return refuse("dataset", d(&serde_json::json!({ "dataset.name": n.dataset.name }), &serde_json::json!({ "dataset.name": b.dataset.name })));
     }
     if n.dataset.split != b.dataset.split {
-        return refuse("split", &n.dataset.split, &b.dataset.split);
+        return refuse("split", d(&serde_json::json!({ "dataset.split": n.dataset.split }), &serde_json::json!({ "dataset.split": b.dataset.split })));
     }
     if n.dataset.split_hash != b.dataset.split_hash || n.dataset.samples != b.dataset.samples {
-        return refuse("split ids (hash, count)", &(&n.dataset.split_hash, n.dataset.samples), &(&b.dataset.split_hash, b.dataset.samples));
+        let ids = |x: &super::manifest::Manifest| serde_json::json!({ "dataset.split_hash": x.dataset.split_hash, "dataset.samples": x.dataset.samples });
+        return refuse("split ids", d(&ids(n), &ids(b)));
     }
     if n.dataset.generator != b.dataset.generator {
-        return refuse("dataset generator / layout", &n.dataset.generator, &b.dataset.generator);
+        return refuse("dataset generator / layout", d(&serde_json::json!({ "dataset.generator": n.dataset.generator }), &serde_json::json!({ "dataset.generator": b.dataset.generator })));
     }
-    let (ne, be) = (serde_json::to_value(&n.eval).expect("serialises"), serde_json::to_value(&b.eval).expect("serialises"));
-    if ne != be {
-        return refuse("scoring configuration (seed, points, placement, contact)", &ne.to_string(), &be.to_string());
+    if n.eval != b.eval {
+        return refuse("scoring configuration", d(&serde_json::json!({ "eval": n.eval }), &serde_json::json!({ "eval": b.eval })));
     }
     if n.protocol != b.protocol {
-        let keys: Vec<&String> = n.protocol.keys().chain(b.protocol.keys()).filter(|k| n.protocol.get(*k) != b.protocol.get(*k)).collect();
-        return refuse("protocol", &keys, &"see run.toml [protocol]");
+        return refuse("protocol", d(&serde_json::json!({ "protocol": n.protocol }), &serde_json::json!({ "protocol": b.protocol })));
     }
     let mut notes = Vec::new();
     if n.method.params != b.method.params {
-        notes.push(format!("method parameters differ: new {:?}, baseline {:?}", n.method.params, b.method.params));
+        let diffs = super::manifest::differences(&serde_json::json!({ "method": n.method.params }), &serde_json::json!({ "method": b.method.params }));
+        notes.push(format!("method parameters differ (new vs baseline): {}", super::manifest::differences_text(&diffs, 6)));
     }
     if n.hortbench_version != b.hortbench_version || n.git_revision != b.git_revision {
         notes.push(format!(

@@ -4,12 +4,15 @@
 use super::{Exporter, RunReport};
 use crate::Result;
 
+/// The file name of the summary.
+pub const SUMMARY_FILE: &str = "summary.json";
+
 /// The summary exporter.
 pub struct SummaryJson;
 
 impl Exporter for SummaryJson {
     fn file_name(&self) -> &'static str {
-        "summary.json"
+        SUMMARY_FILE
     }
 
     fn render(&self, runs: &[&RunReport]) -> Result<Vec<u8>> {

@@ -136,6 +136,63 @@ pub fn config_hash(eval: &EvalConfig, method: &MethodInfo, dataset: &DatasetInfo
     crate::datasets::split::hex(&h.finalize()[..16])
 }
 
+/// One field where two configurations differ: its dotted path
+/// (`eval.seed`, `method.params.dir`) and both values in plain text.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Difference {
+    /// The field's dotted path.
+    pub field: String,
+    /// Its value in the first configuration (`(absent)` when it has none).
+    pub a: String,
+    /// Its value in the second.
+    pub b: String,
+}
+
+impl std::fmt::Display for Difference {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} {} vs {}", self.field, self.a, self.b)
+    }
+}
+
+/// The leaf fields where two serialisable values differ, in path order:
+/// what a refusal names ("eval.seed 3 vs 0"), never escaped JSON.
+pub fn differences<T: Serialize>(a: &T, b: &T) -> Vec<Difference> {
+    fn leaves(prefix: &str, v: &serde_json::Value, out: &mut BTreeMap<String, String>) {
+        match v {
+            serde_json::Value::Object(m) if !m.is_empty() => {
+                for (k, x) in m {
+                    let p = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                    leaves(&p, x, out);
+                }
+            }
+            serde_json::Value::String(s) => {
+                out.insert(prefix.to_string(), s.clone());
+            }
+            other => {
+                out.insert(prefix.to_string(), other.to_string());
+            }
+        }
+    }
+    let (mut x, mut y) = (BTreeMap::new(), BTreeMap::new());
+    leaves("", &serde_json::to_value(a).expect("configurations serialise"), &mut x);
+    leaves("", &serde_json::to_value(b).expect("configurations serialise"), &mut y);
+    let keys: std::collections::BTreeSet<&String> = x.keys().chain(y.keys()).collect();
+    let absent = || "(absent)".to_string();
+    keys.into_iter()
+        .filter(|k| x.get(*k) != y.get(*k))
+        .map(|k| Difference { field: k.clone(), a: x.get(k).cloned().unwrap_or_else(absent), b: y.get(k).cloned().unwrap_or_else(absent) })
+        .collect()
+}
+
+/// Differences as one line (at most `limit`, then a count).
+pub fn differences_text(d: &[Difference], limit: usize) -> String {
+    let mut parts: Vec<String> = d.iter().take(limit).map(|x| x.to_string()).collect();
+    if d.len() > limit {
+        parts.push(format!("and {} more", d.len() - limit));
+    }
+    parts.join("; ")
+}
+
 /// The manifest exporter.
 pub struct ManifestToml;
 
@@ -145,10 +202,14 @@ impl Exporter for ManifestToml {
     }
 
     fn render(&self, runs: &[&RunReport]) -> Result<Vec<u8>> {
-        let m = &runs.first().ok_or_else(|| Error::Config("no run to write".into()))?.manifest;
-        let text = toml::to_string(m).map_err(|e| Error::Report { path: "run.toml".into(), msg: e.to_string() })?;
-        Ok(format!("# hortbench run manifest\n{text}").into_bytes())
+        to_toml(&runs.first().ok_or_else(|| Error::Config("no run to write".into()))?.manifest)
     }
+}
+
+/// The bytes of `run.toml` for a manifest.
+pub fn to_toml(m: &Manifest) -> Result<Vec<u8>> {
+    let text = toml::to_string(m).map_err(|e| Error::Report { path: "run.toml".into(), msg: e.to_string() })?;
+    Ok(format!("# hortbench run manifest\n{text}").into_bytes())
 }
 
 /// Reads a run manifest.

@@ -19,6 +19,7 @@ pub mod manifest;
 pub mod markdown;
 pub mod parquet;
 pub mod paper;
+pub mod run_dir;
 pub mod runs;
 pub mod store;
 pub mod svg;
@@ -182,15 +183,22 @@ pub fn run_exporters() -> Vec<Box<dyn Exporter>> {
     ]
 }
 
-/// Writes every run file of `run` into `dir` (each atomically), and the
-/// sorted `samples.jsonl`.
+/// Writes every run file of `run` into `dir` (each atomically) and the
+/// sorted `samples.jsonl`; `summary.json` last, so that a folder holding it
+/// is a finished run whose other files are complete ([`run_dir`]).
 pub fn write_run_dir(dir: &Path, run: &RunReport) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let mut summary = None;
     for e in run_exporters() {
         let bytes = e.render(&[run])?;
+        if e.file_name() == json::SUMMARY_FILE {
+            summary = Some(bytes);
+            continue;
+        }
         crate::error::write_file_atomic(&dir.join(e.file_name()), &bytes)?;
     }
-    store::write_sorted(&dir.join(store::FILE_NAME), &run.manifest.config_hash, &run.results)
+    store::write_sorted(&dir.join(store::FILE_NAME), &run.manifest.config_hash, &run.results)?;
+    crate::error::write_file_atomic(&dir.join(json::SUMMARY_FILE), &summary.expect("the summary exporter is listed"))
 }
 
 /// Formats a value with the number of decimals of its metric.

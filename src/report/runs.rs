@@ -69,6 +69,34 @@ impl StoredRun {
     }
 }
 
+/// Refuses a folder that is not one method's run folder, and says which
+/// to pass when it is the `<dataset>-<split>/` folder above them.
+pub fn require_method_dir(dir: &Path) -> Result<()> {
+    if dir.join("run.toml").is_file() {
+        return Ok(());
+    }
+    if !dir.is_dir() {
+        return Err(Error::Config(format!("{} is not a folder (pass a run folder, `<out>/<dataset>-<split>/<method>/`)", dir.display())));
+    }
+    let mut methods: Vec<String> = std::fs::read_dir(dir)
+        .map_err(|e| Error::io(dir, e))?
+        .flatten()
+        .filter(|e| e.path().join("run.toml").is_file())
+        .filter_map(|e| e.file_name().to_str().map(String::from))
+        .collect();
+    methods.sort();
+    match methods.first() {
+        Some(first) => Err(Error::Config(format!(
+            "{} holds the run folders of {} method(s) ({}): pass a method folder, such as {}",
+            dir.display(),
+            methods.len(),
+            methods.join(", "),
+            dir.join(first).display()
+        ))),
+        None => Err(Error::Config(format!("{} is not a run folder (no run.toml): pass `<out>/<dataset>-<split>/<method>/`", dir.display()))),
+    }
+}
+
 /// Whether `dir` is a run folder (has `summary.json` and `run.toml`).
 pub fn is_run_dir(dir: &Path) -> bool {
     dir.join("summary.json").is_file() && dir.join("run.toml").is_file()

@@ -2,10 +2,11 @@
 //! summaries), one JSON object per line, each tagged with the run's config
 //! hash. Lines are appended and flushed as samples finish, so an interrupted
 //! run loses nothing; `--resume` reuses the scored lines of the same
-//! configuration, and the finished run rewrites the file sorted by id.
+//! configuration ([`super::run_dir`]), and the finished run rewrites the
+//! file sorted by id.
 //! `rescore` reads it to compute scores at new thresholds.
 
-use crate::eval::{SampleResult, Status};
+use crate::eval::SampleResult;
 use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -83,25 +84,18 @@ pub fn read(path: &Path, hash: Option<&str>) -> Result<(BTreeMap<String, SampleR
     Ok((out, skipped))
 }
 
-/// Readies the store of a run before results are appended. Resuming, it
-/// returns the scored results of a previous run with this config hash
-/// (failed samples are retried, so they are not returned) and rewrites the
-/// file with just those, so that a partial last line left by an interrupted
-/// write is never glued to the next appended line. Not resuming, it removes
-/// the file.
-pub fn prepare(path: &Path, hash: &str, resume: bool) -> Result<BTreeMap<String, SampleResult>> {
-    if !path.exists() {
-        return Ok(BTreeMap::new());
+/// The number of readable lines of `path` per config hash (a truncated
+/// last line is not counted).
+pub fn count_by_hash(path: &Path) -> Result<BTreeMap<String, usize>> {
+    let bytes = crate::error::read_file(path)?;
+    let text = String::from_utf8_lossy(&bytes);
+    let mut out = BTreeMap::new();
+    for l in text.lines() {
+        if let Ok(parsed) = serde_json::from_str::<Line>(l) {
+            *out.entry(parsed.config_hash).or_insert(0) += 1;
+        }
     }
-    if !resume {
-        std::fs::remove_file(path).map_err(|e| Error::io(path, e))?;
-        return Ok(BTreeMap::new());
-    }
-    let (mut m, _) = read(path, Some(hash))?;
-    m.retain(|_, r| r.status == Status::Ok);
-    let kept: Vec<SampleResult> = m.values().cloned().collect();
-    write_sorted(path, hash, &kept)?;
-    Ok(m)
+    Ok(out)
 }
 
 /// Rewrites the store with `results` in order (atomically).
@@ -116,9 +110,10 @@ pub fn write_sorted(path: &Path, hash: &str, results: &[SampleResult]) -> Result
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::eval::Status;
 
     fn ok(id: &str) -> SampleResult {
-        SampleResult { id: id.into(), status: Status::Ok, reason: String::new(), n_pred_points: Some(3), center_error_mm: None, distances: None, contact: None }
+        SampleResult { id: id.into(), status: Status::Ok, reason: String::new(), n_pred_points: Some(3), center_error_mm: None, distances: None, contact: None, inputs: None }
     }
 
     /// Regression: appending after a resumed store whose last line was cut
@@ -134,7 +129,9 @@ mod tests {
         let partial = line("h", &ok("c"));
         text.push_str(&partial[..partial.len() / 2]);
         std::fs::write(&path, text).unwrap();
-        let done = prepare(&path, "h", true).unwrap();
+        let (mut done, _) = read(&path, Some("h")).unwrap();
+        done.retain(|_, r| r.status == Status::Ok);
+        write_sorted(&path, "h", &done.values().cloned().collect::<Vec<_>>()).unwrap();
         assert_eq!(done.keys().collect::<Vec<_>>(), ["a"]);
         let app = Appender::open(&path, "h").unwrap();
         app.append(&ok("c")).unwrap();
@@ -142,8 +139,6 @@ mod tests {
         let (all, skipped) = read(&path, None).unwrap();
         assert_eq!(all.keys().collect::<Vec<_>>(), ["a", "b", "c"]);
         assert_eq!(skipped, 0);
-        // Not resuming starts from nothing.
-        assert!(prepare(&path, "h", false).unwrap().is_empty());
-        assert!(!path.exists());
+        assert_eq!(count_by_hash(&path).unwrap(), BTreeMap::from([("h".to_string(), 3)]));
     }
 }

@@ -28,12 +28,22 @@ pub enum ModelError {
         msg: String,
     },
     /// A checkpoint whose keys do not match the model.
-    #[error("{}: does not match the `{preset}` HORT model: {} missing, {} unexpected, {} mis-shaped key(s){}", path.display(), missing.len(), unexpected.len(), mismatched.len(), list_keys(missing, unexpected, mismatched))]
+    #[error(
+        "{}: does not match the `{preset}` HORT model: {} missing, {} unexpected, {} mis-shaped key(s){}{}",
+        path.display(),
+        missing.len(),
+        unexpected.len(),
+        mismatched.len(),
+        matches.as_ref().map(|m| format!("; it matches the `{m}` preset: pass that preset (`--model-preset {m}` to run, `--preset {m}` elsewhere)")).unwrap_or_default(),
+        list_keys(missing, unexpected, mismatched, KEY_LINES, path, preset)
+    )]
     Keys {
         /// The file.
         path: PathBuf,
         /// The configuration preset it was checked against.
         preset: String,
+        /// Another preset whose keys and shapes the file matches exactly.
+        matches: Option<String>,
         /// Keys the model needs and the file lacks.
         missing: Vec<String>,
         /// Keys of the file the model does not use.
@@ -49,16 +59,29 @@ pub enum ModelError {
     Candle(#[from] candle_core::Error),
 }
 
-fn list_keys(missing: &[String], unexpected: &[String], mismatched: &[(String, Vec<usize>, Vec<usize>)]) -> String {
+/// Keys listed per kind in a key-mismatch message (the rest are counted;
+/// `hortbench model info --weights FILE --all-keys` lists every one).
+pub const KEY_LINES: usize = 5;
+
+/// The key lists of a mismatch, at most `limit` lines per kind.
+pub fn list_keys(missing: &[String], unexpected: &[String], mismatched: &[(String, Vec<usize>, Vec<usize>)], limit: usize, path: &Path, preset: &str) -> String {
     let mut s = String::new();
-    for m in missing {
-        s.push_str(&format!("\n  missing:    {m}"));
+    let mut more = 0;
+    for (kind, lines) in [
+        ("missing:   ", missing.to_vec()),
+        ("unexpected:", unexpected.to_vec()),
+        ("mis-shaped:", mismatched.iter().map(|(k, want, got)| format!("{k}: model needs {want:?}, file has {got:?}")).collect()),
+    ] {
+        for l in lines.iter().take(limit) {
+            s.push_str(&format!("\n  {kind} {l}"));
+        }
+        more += lines.len().saturating_sub(limit);
     }
-    for u in unexpected {
-        s.push_str(&format!("\n  unexpected: {u}"));
-    }
-    for (k, want, got) in mismatched {
-        s.push_str(&format!("\n  mis-shaped: {k}: model needs {want:?}, file has {got:?}"));
+    if more > 0 {
+        s.push_str(&format!(
+            "\n  … and {more} more (`hortbench model info --preset {preset} --weights {} --all-keys` lists them all)",
+            path.display()
+        ));
     }
     s
 }
@@ -146,7 +169,7 @@ impl Checkpoint {
         if report.missing.is_empty() && report.mismatched.is_empty() && unexpected.is_empty() {
             Ok(model)
         } else {
-            Err(ModelError::Keys { path: self.path.clone(), preset: cfg.name.clone(), missing: report.missing, unexpected, mismatched: report.mismatched })
+            Err(self.keys_error(cfg, report.missing, unexpected, report.mismatched))
         }
     }
 
@@ -168,8 +191,21 @@ impl Checkpoint {
         if missing.is_empty() && mismatched.is_empty() && unexpected.is_empty() {
             Ok(())
         } else {
-            Err(ModelError::Keys { path: self.path.clone(), preset: cfg.name.clone(), missing, unexpected, mismatched })
+            Err(self.keys_error(cfg, missing, unexpected, mismatched))
         }
+    }
+
+    /// The key-mismatch error, naming the preset the file matches instead, if any.
+    fn keys_error(&self, cfg: &HortConfig, missing: Vec<String>, unexpected: Vec<String>, mismatched: Vec<(String, Vec<usize>, Vec<usize>)>) -> ModelError {
+        let matches = [HortConfig::full(), HortConfig::tiny()].into_iter().filter(|c| c.name != cfg.name).find(|c| self.matches_exactly(c)).map(|c| c.name);
+        ModelError::Keys { path: self.path.clone(), preset: cfg.name.clone(), matches, missing, unexpected, mismatched }
+    }
+
+    /// Whether the file's keys and shapes are exactly those of `cfg`.
+    fn matches_exactly(&self, cfg: &HortConfig) -> bool {
+        Checkpoint::expected_keys(cfg).is_ok_and(|keys| {
+            keys.len() == self.tensors.len() && keys.iter().all(|(k, shape)| self.tensors.get(k).is_some_and(|t| t.dims() == shape.as_slice()))
+        })
     }
 
     /// [`Checkpoint::build`] that hands each tensor over to the model as it
@@ -291,7 +327,8 @@ fn read_safetensors(path: &Path) -> Result<HashMap<String, Tensor>, String> {
         f.seek(SeekFrom::Start(8 + n + b)).map_err(|e| e.to_string())?;
         f.read_exact(&mut buf).map_err(|e| format!("tensor `{name}`: {e}"))?;
         let t = Tensor::from_raw_buffer(&buf, dtype, &shape, &Device::Cpu).map_err(|e| e.to_string())?;
-        out.insert(name, t);
+        // DDP's `module.` prefix, removed as from `.pth.tar` files (and as `load_hort` does).
+        out.insert(name.replace("module.", ""), t);
     }
     Ok(out)
 }

@@ -39,6 +39,13 @@ impl RgbImage {
     /// Decodes a JPEG file.
     pub fn read_jpeg(path: &std::path::Path) -> crate::Result<Self> {
         let bytes = crate::error::read_file(path)?;
+        // zune-jpeg decodes a cut file and fills the missing rows; a whole
+        // file has its end-of-image marker after the scan data (whose 0xFF
+        // bytes are stuffed, so FF D9 there can only be that marker).
+        let scan = bytes.windows(2).position(|w| w == [0xFF, 0xDA]);
+        if !scan.is_some_and(|i| bytes[i..].windows(2).any(|w| w == [0xFF, 0xD9])) {
+            return Err(crate::Error::format(path, "JPEG: no end-of-image marker after the image data: the file is truncated"));
+        }
         use zune_jpeg::zune_core::{bytestream::ZCursor, colorspace::ColorSpace, options::DecoderOptions};
         let opts = DecoderOptions::default().jpeg_set_out_colorspace(ColorSpace::RGB);
         let mut dec = zune_jpeg::JpegDecoder::new_with_options(ZCursor::new(&bytes[..]), opts);
@@ -150,6 +157,10 @@ fn matmul(a: &Mat3, b: &Mat3) -> Mat3 {
     [0, 1, 2].map(|i| [0, 1, 2].map(|j| (0..3).map(|k| a[i][k] * b[k][j]).sum()))
 }
 
+/// The diagonal of a hand's vertex box that [`Hand::read_json`] accepts,
+/// metres (a MANO hand spans about 0.2 m).
+pub const HAND_SPAN_M: (f64, f64) = (0.03, 1.0);
+
 /// A hand for the network: 778 MANO vertices and 21 joints (OpenPose
 /// order), in the original camera frame (metres), or in the demo camera.
 #[derive(Clone, Debug)]
@@ -184,6 +195,23 @@ impl Hand {
         };
         let mut verts = field(&["verts", "vertices", "pred_vertices"], 778)?;
         let mut joints = field(&["joints", "keypoints_3d", "pred_keypoints_3d"], 21)?;
+        // A MANO hand spans about 0.15–0.25 m; one in mm or cm spans 100×–1000× that.
+        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+        for p in &verts {
+            for k in 0..3 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        let span = (0..3).map(|k| (hi[k] - lo[k]).powi(2)).sum::<f64>().sqrt();
+        if !(HAND_SPAN_M.0..=HAND_SPAN_M.1).contains(&span) {
+            let unit = if span > 20.0 { "millimetres" } else if span > 2.0 { "centimetres" } else { "another unit" };
+            return Err(crate::Error::field(
+                path,
+                "verts",
+                format!("the hand's bounding box spans {span:.3} (diagonal), which looks like {unit}: a hand in metres spans about 0.2; give the hand in metres"),
+            ));
+        }
         if let Some((n, t)) = pick(&["cam_t", "pred_cam_t_full"]) {
             let t = crate::formats::jsonv::array::<3>(t, n, true).map_err(|m| crate::Error::field(path, n, m))?;
             for p in verts.iter_mut().chain(joints.iter_mut()) {
