@@ -12,6 +12,7 @@ use std::path::PathBuf;
 
 /// Arguments of `hortbench compare`.
 #[derive(Args, Debug)]
+#[command(group = clap::ArgGroup::new("named").args(["baseline", "save_baseline"]).multiple(true))]
 pub struct CompareArgs {
     /// The new runs: a run folder, a folder of run folders, or a saved baseline.
     pub new: PathBuf,
@@ -24,8 +25,8 @@ pub struct CompareArgs {
     /// Save the new runs as the named baseline NAME (replacing an older one).
     #[arg(long, value_name = "NAME")]
     pub save_baseline: Option<String>,
-    /// Folder of named baselines.
-    #[arg(long, default_value = baseline::DEFAULT_DIR)]
+    /// Folder of named baselines (with --baseline or --save-baseline).
+    #[arg(long, default_value = baseline::DEFAULT_DIR, requires = "named")]
     pub baselines_dir: PathBuf,
     /// Absolute tolerances in each metric's unit, KEY=VALUE, comma-separated:
     /// fs5, fs10 (any fs<mm>), cd (chamfer_cm2), cd1e3, ce, cr, pd, iv, a

@@ -25,6 +25,8 @@ pub struct ImportArgs {
 
 /// Runs `hortbench import`.
 pub fn import(a: ImportArgs) -> Result<i32> {
+    // Checked before the (long) validation: nothing is overwritten.
+    crate::report::run_dir::check_output_dir(&a.out, false, "--out")?;
     let (dataset, v) = a.source.validate()?;
     print!("{}", v.render());
     let m = write_canonical(&v, &dataset, &a.out)?;

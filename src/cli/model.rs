@@ -79,7 +79,7 @@ pub struct PredictArgs {
     pub left: bool,
     /// Map a left hand's outputs back to the un-mirrored camera (the official
     /// demo leaves them mirrored).
-    #[arg(long)]
+    #[arg(long, requires = "left")]
     pub unmirror: bool,
     /// Output folder: `<name>.json` (official schema) and `<name>.ply`.
     #[arg(long, default_value = ".")]

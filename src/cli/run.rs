@@ -167,9 +167,10 @@ pub enum ModelName {
 #[derive(Args, Debug, Clone)]
 #[command(next_help_heading = "Built-in predictors")]
 pub struct BuiltinArgs {
-    /// Built-in predictors to score, comma-separated (gt, gt-noisy,
-    /// palm-sphere, hand-sphere). run: default all but hand-sphere, unless
-    /// --predictions or --model is given; sweep: default palm-sphere,hand-sphere.
+    /// Built-in predictors to score, comma-separated: gt, gt-noisy,
+    /// palm-sphere, hand-sphere. Default in `run`: gt, gt-noisy and
+    /// palm-sphere when no other method is given; in `sweep`: palm-sphere
+    /// and hand-sphere.
     #[arg(long, value_delimiter = ',')]
     pub predictor: Vec<String>,
     /// Points per built-in prediction (HORT outputs 16,384) [default: 16384].
@@ -737,10 +738,14 @@ pub fn execute(a: &RunArgs) -> Result<RunOutcome> {
         jobs.push(Job { predictor: p.as_ref(), done, clouds_dir });
     }
 
+    let pool = a.output.pool()?;
     let live = events_writer.map(|(writer, name)| {
         let ids: Vec<String> = dataset.records.iter().map(|r| r.id.clone()).collect();
         LiveEvents::new(writer, &name, &ids, preds.iter().map(|p| p.name()).collect(), metrics.clone())
     });
+    if !a.output.quiet {
+        eprintln!("scoring {} samples of {} {} × {} method(s) on {} thread(s)", dataset.records.len(), dataset.name, dataset.split, preds.len(), pool.current_num_threads());
+    }
     let bar = progress_bar(a.output.quiet, dataset.records.len(), &format!("scoring {}", dataset.name));
     let append_errors = std::sync::Mutex::new(Vec::new());
     let on_result = |k: usize, r: &crate::eval::SampleResult, computed: bool| {
@@ -752,7 +757,6 @@ pub fn execute(a: &RunArgs) -> Result<RunOutcome> {
         }
     };
     let on_sample = || bar.inc(1);
-    let pool = a.output.pool()?;
     let results = pool.install(|| evaluate(&dataset, &cfg, &jobs, &on_result, &on_sample));
     bar.finish_and_clear();
     if let Some(e) = append_errors.into_inner().expect("lock").first() {

@@ -221,6 +221,17 @@ pub fn execute(a: &SweepArgs) -> Result<SweepOutcome> {
     }
 
     let pool = a.output.pool()?;
+    if !a.output.quiet {
+        eprintln!(
+            "sweeping {} samples of {} {} × {} setting(s) × {} method(s) on {} thread(s)",
+            dataset.records.len(),
+            dataset.name,
+            dataset.split,
+            specs.len(),
+            preds.len(),
+            pool.current_num_threads()
+        );
+    }
     // E_h of every (setting, record): cheap, always recomputed.
     let hands: Vec<Vec<std::result::Result<HandStats, String>>> = pool.install(|| {
         specs

@@ -52,6 +52,7 @@ impl SourceArgs {
             }
             b.build().map_err(|e| Error::Config(format!("thread pool: {e}")))?
         };
+        eprintln!("checking {} prediction ids against {} split ids of {} on {} thread(s)", scan.entries.len(), dataset.records.len(), dataset.name, pool.current_num_threads());
         let v = pool.install(|| import::validate(scan, &dataset, self.units));
         Ok((dataset, v))
     }

@@ -579,3 +579,24 @@ fn model_forward(model: &hortbench::model::mano::ManoModel, pose_m: &[f64], beta
     let out = model.forward(&p, &ManoOptions { use_pca: true, flat_hand_mean: false, center_idx: None }).unwrap();
     (out.verts, out.joints.to_vec())
 }
+
+/// A 16×16 baseline JPEG (grey), written by hand: SOI, DQT, SOF0, DHT, SOS
+/// with all-zero DC/AC coefficients, EOI.
+pub fn tiny_jpeg() -> Vec<u8> {
+    let mut j = vec![0xFF, 0xD8];
+    // DQT: table 0, all ones.
+    j.extend([0xFF, 0xDB, 0x00, 0x43, 0x00]);
+    j.extend([1u8; 64]);
+    // SOF0: 8-bit, 16×16, 1 component (grey), 1×1 sampling, table 0.
+    j.extend([0xFF, 0xC0, 0x00, 0x0B, 0x08, 0x00, 0x10, 0x00, 0x10, 0x01, 0x01, 0x11, 0x00]);
+    // DHT DC table 0: one code of length 1 for category 0.
+    j.extend([0xFF, 0xC4, 0x00, 0x14, 0x00, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0x00]);
+    // DHT AC table 0: one code of length 1 for EOB (0x00).
+    j.extend([0xFF, 0xC4, 0x00, 0x14, 0x10, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0x00]);
+    // SOS: 1 component, tables 0/0, spectral 0..63.
+    j.extend([0xFF, 0xDA, 0x00, 0x08, 0x01, 0x01, 0x00, 0x00, 0x3F, 0x00]);
+    // 4 blocks × (DC code '0' + EOB '0') = 8 zero bits.
+    j.push(0x00);
+    j.extend([0xFF, 0xD9]);
+    j
+}

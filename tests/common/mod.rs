@@ -45,10 +45,16 @@ pub fn run_args(args: &[&str]) -> RunArgs {
     }
 }
 
+/// The binary under test: this build's, or `$HORTBENCH_TEST_BIN` (to run
+/// the regression tests against an older build and see them fail there).
+pub fn binary() -> PathBuf {
+    std::env::var_os("HORTBENCH_TEST_BIN").map(PathBuf::from).unwrap_or_else(|| PathBuf::from(env!("CARGO_BIN_EXE_hortbench")))
+}
+
 /// Runs the binary with `args`.
 pub fn hortbench(args: &[&str]) -> Output {
     // Keep the tests' GT sample cache out of the user's cache folder.
-    std::process::Command::new(env!("CARGO_BIN_EXE_hortbench"))
+    std::process::Command::new(binary())
         .env("HORTBENCH_CACHE_DIR", std::env::temp_dir().join("hortbench-test-cache"))
         .args(args)
         .output()
