@@ -17,8 +17,8 @@ pub struct ReportArgs {
     /// `tab2-dexycb`; the tables are listed in reports/paper/README.md).
     #[arg(long)]
     pub paper: Option<String>,
-    /// Folder of the reported-rows files.
-    #[arg(long, default_value = "reports/paper")]
+    /// Folder of the reported-rows files (with --paper).
+    #[arg(long, default_value = "reports/paper", requires = "paper")]
     pub paper_dir: PathBuf,
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Md)]
