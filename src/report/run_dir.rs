@@ -215,7 +215,7 @@ pub fn check_output_dir(dir: &Path, force: bool, flag: &str) -> Result<()> {
     }
     let nonempty = std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?.next().is_some();
     if nonempty && !force {
-        return Err(Error::Config(format!("{flag} {} already holds files (an earlier result?): give a new or empty folder", dir.display())));
+        return Err(Error::Config(format!("{flag} {} is not empty (an earlier result?): give a new or empty folder", dir.display())));
     }
     Ok(())
 }
