@@ -10,6 +10,7 @@ pub mod jsonv;
 pub mod npy;
 pub mod npz;
 pub mod obj;
+pub mod obj_official;
 pub mod pickle;
 pub mod ply;
 pub mod yml;
