@@ -179,3 +179,59 @@ fn dexycb_raw_and_official_layouts_agree() {
     let c = open(&s).unwrap();
     same_records(&c, &b, 1e-9);
 }
+
+/// Regression (issue 18, mismatch 1): a MOW model with a `v` line that no
+/// face uses. The official preprocessing normalises over trimesh's vertex
+/// list, which leaves it out; hortbench used to normalise over every `v`
+/// line (object 4× too small, box off by 24 px on the real case).
+#[test]
+fn mow_raw_leaves_out_a_v_line_no_face_uses() {
+    let (t, raw, off) = dirs();
+    let mano = t.path().join("mano");
+    fixtures::mow_with(&raw, &off, &mano, fixtures::MowModel::UnusedVertex);
+    let mut s = source(DatasetName::Mow, &raw, LayoutKind::Raw);
+    s.mano = Arc::new(ManoDir::new(Some(mano)));
+    let b = open(&source(DatasetName::Mow, &off, LayoutKind::Auto)).unwrap();
+    same_records(&open(&s).unwrap(), &b, 1e-9);
+}
+
+/// Regression (issue 18, mismatch 2): a MOW model with UV seams (a `v` used
+/// with two `vt`). trimesh lists such a vertex once per distinct v/vt/vn
+/// corner, and the official centring averages over that list; hortbench
+/// used to average over the `v` lines (centre off by up to 9.8e-3).
+#[test]
+fn mow_raw_centres_over_trimesh_corners_at_uv_seams() {
+    let (t, raw, off) = dirs();
+    let mano = t.path().join("mano");
+    fixtures::mow_with(&raw, &off, &mano, fixtures::MowModel::UvSeams);
+    let text = std::fs::read_to_string(raw.join("models").join(format!("{}.obj", fixtures::MOW_IDS[0]))).unwrap();
+    assert!(text.contains("0 vertices normals") && !text.ends_with('\n'), "the MeshLab quirks are in the fixture");
+    let mut s = source(DatasetName::Mow, &raw, LayoutKind::Raw);
+    s.mano = Arc::new(ManoDir::new(Some(mano)));
+    let b = open(&source(DatasetName::Mow, &off, LayoutKind::Auto)).unwrap();
+    same_records(&open(&s).unwrap(), &b, 1e-9);
+}
+
+/// Regression (issue 18, mismatch 5): a DexYCB s0 frame whose closest object
+/// vertex is 3e-8 m over 5 mm when measured as the official code does
+/// (float32 MANO vertices against float64 posed model vertices) is dropped;
+/// hortbench used to round the object vertices to float32 too and keep it.
+#[test]
+fn dexycb_s0_drops_a_frame_just_over_5_mm() {
+    let (t, raw, off) = dirs();
+    let mano = t.path().join("mano");
+    let kept = fixtures::dexycb(&raw, &off, &mano);
+    let (c, f) = fixtures::DEX_JUST_OVER;
+    let id = format!("{:08}", c * 6 + f);
+    assert!(!kept.contains(&id));
+    let mut s = source(DatasetName::Dexycb, &raw, LayoutKind::Raw);
+    s.mano = Arc::new(ManoDir::new(Some(mano)));
+    let a = open(&s).unwrap();
+    assert!(a.records.iter().all(|r| r.ann_id != id), "frame {id} (3e-8 m over 5 mm) was kept");
+    assert_eq!(a.records.len(), kept.len());
+    // Named by a split file, the frame loads (no rule is applied then).
+    let split = t.path().join("one.json");
+    std::fs::write(&split, format!("[\"{id}\"]")).unwrap();
+    s.split_file = Some(split);
+    assert_eq!(open(&s).unwrap().records[0].ann_id, id);
+}

@@ -34,11 +34,13 @@ fn real_mow_example_record() {
     let r = &ds.records[0];
     assert_eq!((r.id.as_str(), r.ann_id.as_str()), (ID, "00000000"));
     assert_eq!(r.intrinsics, Some([1280.0, 1280.0, 640.0, 640.0]));
-    // The GT mesh equals the official step-by-step recipe on the model's v lines.
+    // The GT mesh equals the official step-by-step recipe on trimesh's vertex
+    // list of the model (here its 16 `v` lines: one `vt`, every `v` used).
     let poses: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(root.join("poses.json")).unwrap()).unwrap();
     let e = &poses[0];
     let f = |k: &str| e[k].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect::<Vec<_>>();
-    let model = hortbench::formats::obj::read_vertex_lines(&root.join("models").join(format!("{ID}.obj"))).unwrap();
+    let model = hortbench::formats::obj_official::read_trimesh(&root.join("models").join(format!("{ID}.obj"))).unwrap().vertices;
+    assert_eq!(model.len(), 16);
     let want = fixtures::mow_posed(&model, &f("R").try_into().unwrap(), f("t").try_into().unwrap(), e["s"].as_f64().unwrap());
     let got: Vec<[f64; 3]> = model.iter().map(|&v| hortbench::geometry::vecmath::transform_point(r.gt_mesh_to_camera.as_ref().unwrap(), v)).collect();
     let err = want.iter().zip(&got).flat_map(|(a, b)| (0..3).map(move |k| (a[k] - b[k]).abs())).fold(0.0, f64::max);

@@ -216,12 +216,15 @@ impl Calib {
         Ok(b)
     }
 
-    /// The model path, the 8 corners of its bounds (trimesh order) and its vertices.
+    /// The model path, the 8 corners of its bounds (trimesh order) and its
+    /// vertices: `cocoify_dexycb.py`'s `trimesh.load(obj_file, process=False)`
+    /// vertex list (every distinct v/vt/vn corner, no unused `v` line), which
+    /// its corners and its 5 mm rule use.
     fn model(&mut self, root: &Path, ycb_id: u64) -> Result<&(PathBuf, [Vec3; 8], Vec<Vec3>)> {
         if !self.models.contains_key(&ycb_id) {
             let name = super::ycb::name_of_id(ycb_id).ok_or_else(|| Error::Config(format!("YCB id {ycb_id} is not in 1..21")))?;
             let p = root.join("models").join(name).join(super::ycb::MODEL_FILE);
-            let mesh = crate::formats::read_mesh(&p)?;
+            let mesh = crate::formats::obj_official::read_trimesh(&p)?;
             let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
             for v in &mesh.vertices {
                 for k in 0..3 {
@@ -311,6 +314,32 @@ pub fn joints_inside(j2: &[[f64; 2]]) -> bool {
     j2.iter().all(|p| p[0] > 0.0 && p[0] < IMAGE_SIZE.0 && p[1] > 0.0 && p[1] < IMAGE_SIZE.1)
 }
 
+/// The s0 test rule's contact distance: the smallest distance from a posed
+/// object vertex to a hand vertex, in metres, as `cocoify_dexycb.py`
+/// computes it: `KDTree(hand_verts).query(obj_verts)`, where `hand_verts` are
+/// the MANO layer's float32 output (so rounded to f32 here) and `obj_verts`
+/// the float64 product of the model vertices with pose_y's R, t; the
+/// distance itself in float64. (Rounding the object vertices to f32 as well
+/// moves a distance by up to ~1e-7 m, enough to keep a frame at 5.00003 mm.)
+pub fn contact_distance(hand_verts: &[Vec3], obj_verts: &[Vec3]) -> f64 {
+    let hand: Vec<Vec3> = hand_verts.iter().map(|v| v.map(|x| x as f32 as f64)).collect();
+    // Candidates from an f32 index; then the exact f64 minimum over every
+    // object vertex whose f32 distance is within a margin of the f32 minimum
+    // (f32 rounding of a query moves its distance by far less than 1 µm).
+    let idx = CloudIndex::build(hand.iter().map(|v| v.map(|x| x as f32)).collect());
+    let q: Vec<[f32; 3]> = obj_verts.iter().map(|v| v.map(|x| x as f32)).collect();
+    let approx: Vec<f64> = idx.nearest_sq(&q).into_iter().map(f64::sqrt).collect();
+    let floor = approx.iter().copied().fold(f64::INFINITY, f64::min);
+    let exact = |o: &Vec3| hand.iter().map(|h| ((o[0] - h[0]).powi(2) + (o[1] - h[1]).powi(2) + (o[2] - h[2]).powi(2)).sqrt()).fold(f64::INFINITY, f64::min);
+    obj_verts.iter().zip(&approx).filter(|(_, d)| **d <= floor + 1e-6).map(|(o, _)| exact(o)).fold(f64::INFINITY, f64::min)
+}
+
+/// The s0 test rule: an object vertex within 5 mm of a hand vertex
+/// (`obj2hand_distances.min() > 0.005` drops the frame).
+pub fn within_contact(hand_verts: &[Vec3], obj_verts: &[Vec3]) -> bool {
+    contact_distance(hand_verts, obj_verts) <= 0.005
+}
+
 /// Loads a DexYCB split from the raw release at `root`: the ids of
 /// `ids` (an official split file), else the split's rule.
 pub fn load_raw(root: &Path, split: &str, ids: Option<Vec<String>>, mano: &ManoDir, split_file: PathBuf) -> Result<Dataset> {
@@ -387,14 +416,8 @@ pub fn load_raw(root: &Path, split: &str, ids: Option<Vec<String>>, mano: &ManoD
                 continue;
             }
         }
-        if wanted.is_none() && setup == Setup::S0Test {
-            // s0 test filter: the closest object vertex within 5 mm of a hand vertex.
-            let idx = CloudIndex::build(hand.verts.iter().map(|v| v.map(|x| x as f32)).collect());
-            let q: Vec<[f32; 3]> = posed.iter().map(|v| v.map(|x| x as f32)).collect();
-            let min = idx.nearest_sq(&q).into_iter().fold(f64::INFINITY, f64::min);
-            if min.sqrt() > 0.005 {
-                continue;
-            }
+        if wanted.is_none() && setup == Setup::S0Test && !within_contact(&hand.verts, &posed) {
+            continue;
         }
         let corners_cam: Vec<Vec3> = corners.iter().map(|&c| transform_point(&labels.obj_transform, c)).collect();
         let mut pts = labels.joints_2d.clone();

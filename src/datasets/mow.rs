@@ -6,8 +6,12 @@
 //!   `poses.json`, 8-digit.
 //! - Object: the model is normalised as neural_renderer loads it (shift the
 //!   minimum to 0, divide by the largest coordinate, ×2, subtract half the
-//!   maximum), centred on the mean of its `v` lines, y flipped (faces
-//!   reversed), then posed with row vectors, v·R + t, and scaled by s. Taken
+//!   maximum), centred on the mean of its vertices, y flipped (faces
+//!   reversed), then posed with row vectors, v·R + t, and scaled by s. The
+//!   minimum, maximum and mean run over the vertex list of
+//!   `trimesh.load(path, process=False, force='mesh')` (`cocoify_mow.py`),
+//!   not over the `v` lines: a `v` no face uses is left out and a `v` used
+//!   with two `vt` counts twice ([`crate::formats::obj_official::read_trimesh`]). Taken
 //!   together this is the similarity v ↦ s·(Rᵀ·F·k·(v − mean) + t) with
 //!   k = 2 / max(v − min) and F = diag(1, −1, 1), which the record keeps as
 //!   `gt_mesh_to_camera` on the model file.
@@ -121,7 +125,7 @@ pub struct ObjectSide {
     pub obj_name: Option<String>,
     /// fx, fy, cx, cy.
     pub intrinsics: [f64; 4],
-    /// The posed model vertices (camera frame).
+    /// The posed model vertices (camera frame), trimesh's vertex list.
     pub posed_verts: Vec<Vec3>,
     /// The hand parameters of the entry (right MANO, relative to the mean pose).
     pub hand_pose: HandPose,
@@ -149,8 +153,9 @@ pub fn object_side(root: &Path, file: &Path, i: usize, e: &Value) -> Result<Obje
     let obj_name = e.get("obj_name").and_then(Value::as_str).map(String::from);
 
     let model = root.join("models").join(format!("{image_id}.obj"));
-    // The official code normalises over the file's `v` lines (neural_renderer).
-    let verts = crate::formats::obj::read_vertex_lines(&model)?;
+    // cocoify_mow.py: `obj_mesh = trimesh.load(..., process=False, force='mesh')`,
+    // then min / max / mean over `obj_mesh.vertices`; the box projects the same list.
+    let verts = crate::formats::obj_official::read_trimesh(&model)?.vertices;
     let to_camera = model_to_camera(&verts, &r, t, s).map_err(|m| Error::format(&model, m))?;
     let image = root.join("images").join(format!("{image_id}.jpg"));
     let (w, h) = crate::formats::jpeg::image_size(&image)?;
