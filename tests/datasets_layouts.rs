@@ -53,8 +53,9 @@ fn same_records(a: &Dataset, b: &Dataset, tol: f64) {
         close(&x.hand_palm, &y.hand_palm, tol, "palm", id);
         close(&x.obj_transform.concat(), &y.obj_transform.concat(), tol, "obj_transform", id);
         close(&x.hand_joints.clone().unwrap().concat(), &y.hand_joints.clone().unwrap().concat(), tol, "joints", id);
-        if let (Some(i), Some(j)) = (x.intrinsics, y.intrinsics) {
-            close(&i, &j, 1e-9, "intrinsics", id);
+        match (x.intrinsics, y.intrinsics) {
+            (Some(i), Some(j)) => close(&i, &j, 1e-9, "intrinsics", id),
+            (i, j) => assert_eq!(i, j, "{id}: intrinsics"),
         }
         if let (Some(i), Some(j)) = (x.bbox, y.bbox) {
             close(&i, &j, 1e-3, "bbox (px)", id);
@@ -88,6 +89,29 @@ fn obman_raw_and_official_layouts_agree() {
     // The raw route keeps the whole hand and the fixed ObMan camera.
     assert_eq!(a.records[0].hand_verts.as_ref().unwrap().len(), 778);
     assert_eq!(a.records[0].intrinsics, Some([480.0, 480.0, 128.0, 128.0]));
+}
+
+/// Regression (issue 18, mismatch 3): ObMan's official loader hard-codes
+/// fx = fy = 480, cx = cy = 128 (its annotations carry no intrinsics);
+/// hortbench's official layout used to leave them unset, so `run --model
+/// hort` marked every ObMan sample invalid. Fields that disagree are an error.
+#[test]
+fn obman_official_layout_has_the_fixed_camera() {
+    let (_t, raw, off) = dirs();
+    fixtures::obman(&raw, &off);
+    let ann = off.join("data/obman_test.json");
+    assert!(!std::fs::read_to_string(&ann).unwrap().contains("\"fx\""), "the fixture, like the official file, has no intrinsics");
+    let b = open(&source(DatasetName::Obman, &off, LayoutKind::Official)).unwrap();
+    for r in &b.records {
+        assert_eq!(r.intrinsics, Some([480.0, 480.0, 128.0, 128.0]), "{}", r.id);
+    }
+    let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&ann).unwrap()).unwrap();
+    for (k, x) in [("fx", 500.0), ("fy", 480.0), ("cx", 128.0), ("cy", 128.0)] {
+        v["annotations"][1][k] = serde_json::json!(x);
+    }
+    std::fs::write(&ann, v.to_string()).unwrap();
+    let err = open(&source(DatasetName::Obman, &off, LayoutKind::Official)).unwrap_err().to_string();
+    assert!(err.contains("obman_test.json") && err.contains("00000007") && err.contains("fx") && err.contains("480"), "{err}");
 }
 
 #[test]

@@ -135,7 +135,9 @@ pub fn official_layout(dataset: DatasetName, split: &str) -> Result<Layout> {
     let split_file = spec.official_split_file.clone().map(PathBuf::from).ok_or_else(|| {
         Error::Config(format!("split {} has no official split file", spec.name))
     })?;
-    Ok(Layout { dataset: dataset.as_str().into(), split: split.into(), annotation, split_file, gt_mesh, mesh_hand_dir: hand })
+    // obman.py hard-codes the camera (its annotations have no intrinsics).
+    let fixed_intrinsics = (dataset == DatasetName::Obman).then_some(super::obman::INTRINSICS);
+    Ok(Layout { dataset: dataset.as_str().into(), split: split.into(), annotation, split_file, gt_mesh, mesh_hand_dir: hand, fixed_intrinsics })
 }
 
 #[cfg(test)]

@@ -45,6 +45,11 @@ pub struct Layout {
     pub gt_mesh: GtMeshRule,
     /// Folder of `<id>.obj` GT hand meshes, when the layout has one.
     pub mesh_hand_dir: Option<PathBuf>,
+    /// Intrinsics (fx, fy, cx, cy) the official loader hard-codes instead of
+    /// reading annotation fields: ObMan's `obman.py` sets fx = fy = 480,
+    /// cx = cy = 128 (its COCO annotations have no `fx`…`cy`). Annotation
+    /// fields, when a file has them anyway, must agree.
+    pub fixed_intrinsics: Option<[f64; 4]>,
 }
 
 impl Layout {
@@ -240,6 +245,18 @@ pub fn load(root: &Path, layout: &Layout) -> Result<Dataset> {
             }
         }
         rec.hand_mesh = layout.mesh_hand_dir.as_ref().map(|d| root.join(d).join(format!("{}.obj", rec.id)));
+        if let Some(k) = layout.fixed_intrinsics {
+            match rec.intrinsics {
+                Some(given) if given != k => {
+                    return Err(Error::field(
+                        &ann_path,
+                        format!("annotation {id}.fx/fy/cx/cy"),
+                        format!("{given:?} differ from the {} camera {k:?} the official loader uses", layout.dataset),
+                    ));
+                }
+                _ => rec.intrinsics = Some(k),
+            }
+        }
         records.push(rec);
     }
     records.sort_by(|a, b| a.id.cmp(&b.id));

@@ -23,6 +23,9 @@ use crate::geometry::vecmath::{Mat3, Mat4, Vec3, polar_rotation, rigid};
 use crate::{Error, Result};
 use std::path::{Path, PathBuf};
 
+/// ObMan's fixed camera fx, fy, cx, cy (256×256 renders; `obman.py` hard-codes it).
+pub const INTRINSICS: [f64; 4] = [480.0, 480.0, 128.0, 128.0];
+
 /// The release paths this loader needs under the root.
 pub const RAW_FILES: &[&str] = &["test/meta", "ShapeNetCore.v2"];
 
@@ -106,7 +109,7 @@ pub fn record(root: &Path, id: &str) -> Result<Record> {
         unavailable: None,
         hand_mano: None,
         hand_side: HandSide::Right,
-        intrinsics: Some([480.0, 480.0, 128.0, 128.0]),
+        intrinsics: Some(INTRINSICS),
         bbox: Some([0.0, 0.0, 256.0, 256.0]),
     })
 }

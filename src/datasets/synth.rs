@@ -49,6 +49,7 @@ pub fn layout() -> Layout {
         split_file: PathBuf::from("splits/test.json"),
         gt_mesh: super::layout::GtMeshRule::PerSample(PathBuf::from("data/mesh_obj")),
         mesh_hand_dir: Some(PathBuf::from("data/mesh_hand")),
+        fixed_intrinsics: None,
     }
 }
 
