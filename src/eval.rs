@@ -156,7 +156,7 @@ pub fn gt_side(record: &Record, cfg: &EvalConfig) -> Result<GtSide, SampleFailur
         return Err(SampleFailure::new(Status::Invalid, format!("sample not loaded: {why}")));
     }
     let invalid = |m: String| SampleFailure::new(Status::Invalid, format!("GT mesh: {m}"));
-    let mut mesh = read_mesh(&record.gt_mesh).map_err(|e| invalid(e.to_string()))?;
+    let mut mesh = record.read_gt_mesh().map_err(|e| invalid(e.to_string()))?;
     if let Some(m) = &record.gt_mesh_to_camera {
         // A rigid map commutes with area-weighted sampling, so transforming the
         // mesh first equals the official "sample, then transform".
@@ -171,7 +171,7 @@ pub fn gt_side(record: &Record, cfg: &EvalConfig) -> Result<GtSide, SampleFailur
     };
     let bytes = crate::error::read_file(&record.gt_mesh).map_err(|e| invalid(e.to_string()))?;
     let seed = crate::rng::stream_seed(cfg.seed, "gt-surface", &record.id);
-    let key = crate::datasets::gt_cache::key(&bytes, record.gt_mesh_to_camera.as_ref(), cfg.gt_points, seed);
+    let key = crate::datasets::gt_cache::key(&bytes, record.gt_mesh_to_camera.as_ref(), record.gt_mesh_objects, cfg.gt_points, seed);
     let points = match crate::datasets::gt_cache::get(dir, &key, cfg.gt_points) {
         Some(p) => p,
         None => {

@@ -115,6 +115,7 @@ mod tests {
             id: "1".into(),
             ann_id: "00000001".into(),
             gt_mesh: PathBuf::new(),
+            gt_mesh_objects: crate::datasets::MeshObjects::All,
             gt_mesh_to_camera: None,
             obj_name: None,
             obj_transform: [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.5], [0.0, 0.0, 0.0, 1.0]],

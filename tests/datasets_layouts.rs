@@ -11,7 +11,6 @@ use hortbench::datasets::catalog::DatasetName;
 use hortbench::datasets::hands::ManoDir;
 use hortbench::datasets::source::{LayoutKind, Source, open};
 use hortbench::datasets::{Dataset, Record};
-use hortbench::formats::read_mesh;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -24,6 +23,7 @@ fn source(d: DatasetName, root: &Path, layout: LayoutKind) -> Source {
         split_file: None,
         frame_list: None,
         mano: Arc::new(ManoDir::new(None)),
+        obman_objects: None,
     }
 }
 
@@ -34,7 +34,7 @@ fn close(a: &[f64], b: &[f64], tol: f64, what: &str, id: &str) {
 }
 
 fn camera_mesh(r: &Record) -> Vec<f64> {
-    let mut m = read_mesh(&r.gt_mesh).unwrap();
+    let mut m = r.read_gt_mesh().unwrap();
     if let Some(t) = &r.gt_mesh_to_camera {
         m = m.transformed(t);
     }
@@ -112,6 +112,45 @@ fn obman_official_layout_has_the_fixed_camera() {
     std::fs::write(&ann, v.to_string()).unwrap();
     let err = open(&source(DatasetName::Obman, &off, LayoutKind::Official)).unwrap_err().to_string();
     assert!(err.contains("obman_test.json") && err.contains("00000007") && err.contains("fx") && err.contains("480"), "{err}");
+}
+
+/// Regression (issue 18, mismatch 4): a ShapeNet OBJ with two `o` objects.
+/// ObMan's toolkit keeps the first (`fast_load_obj(f)[0]`), and so does the
+/// raw loader by default; hortbench used to take the whole file. The
+/// official layout's `mesh_obj` is taken to be that first object
+/// (UNCONFIRMED); `--obman-objects all` keeps the whole file.
+#[test]
+fn obman_raw_keeps_the_first_object_of_a_shapenet_model() {
+    let (_t, raw, off) = dirs();
+    fixtures::obman(&raw, &off);
+    let model = raw.join("ShapeNetCore.v2/02876657/model0/models/model_normalized.obj");
+    let text = std::fs::read_to_string(&model).unwrap();
+    let n = text.lines().filter(|l| l.starts_with("v ")).count();
+    // A second object: a 1 m² triangle 3 m away, never read by ObMan's loader.
+    std::fs::write(&model, format!("o part_0\n{text}o part_1\nv 3 3 3\nv 4.5 3 3\nv 3 4.33 3\nf {} {} {}\n", n + 1, n + 2, n + 3)).unwrap();
+    let cfg = hortbench::eval::EvalConfig { gt_points: 500, ..Default::default() };
+    let gt = |r: &Record| match hortbench::eval::gt_side(r, &cfg) {
+        Ok(g) => g.mesh,
+        Err(e) => panic!("{}: {}", r.id, e.reason),
+    };
+    let a = open(&source(DatasetName::Obman, &raw, LayoutKind::Raw)).unwrap();
+    let b = open(&source(DatasetName::Obman, &off, LayoutKind::Official)).unwrap();
+    let (ma, mb) = (gt(&a.records[0]), gt(&b.records[0]));
+    assert_eq!(ma.faces.len(), mb.faces.len(), "the raw GT has the first object's faces only");
+    assert!((ma.surface_area() - mb.surface_area()).abs() < 1e-4 * mb.surface_area());
+    same_records(&a, &b, 2e-6);
+    // --obman-objects all: the whole file.
+    let mut s = source(DatasetName::Obman, &raw, LayoutKind::Raw);
+    s.obman_objects = Some(hortbench::datasets::MeshObjects::All);
+    let whole = gt(&open(&s).unwrap().records[0]);
+    assert_eq!(whole.faces.len(), mb.faces.len() + 1);
+    // The flag means nothing for another layout or dataset: an error, not ignored.
+    for (d, root, l) in [(DatasetName::Obman, &off, LayoutKind::Official), (DatasetName::Ho3d, &raw, LayoutKind::Raw)] {
+        let mut s = source(d, root, l);
+        s.obman_objects = Some(hortbench::datasets::MeshObjects::First);
+        let err = open(&s).unwrap_err().to_string();
+        assert!(err.contains("--obman-objects first applies to the raw ObMan release only"), "{err}");
+    }
 }
 
 #[test]

@@ -75,6 +75,7 @@ fn case2_resampling_distribution_matches_the_official_mean() {
         id: "case2".into(),
         ann_id: "00000002".into(),
         gt_mesh: dir.join("case2_gt_mesh.obj"),
+        gt_mesh_objects: hortbench::datasets::MeshObjects::All,
         gt_mesh_to_camera: None,
         obj_name: None,
         obj_transform: [[1.0, 0.0, 0.0, center[0]], [0.0, 1.0, 0.0, center[1]], [0.0, 0.0, 1.0, center[2]], [0.0, 0.0, 0.0, 1.0]],

@@ -28,6 +28,7 @@ fn real_mow_example_record() {
         split_file: Some(split.path().to_path_buf()),
         frame_list: None,
         mano: Arc::new(ManoDir::new(Some(mano))),
+        obman_objects: None,
     };
     let ds = open(&src).unwrap();
     assert_eq!(ds.records.len(), 1);

@@ -315,6 +315,7 @@ fn real_dataset_path_uses_the_annotation_mano_parameters() {
         split_file: None,
         frame_list: None,
         mano: std::sync::Arc::new(ManoDir::new(None)),
+        obman_objects: None,
     };
     let ds = hortbench::datasets::source::open(&src).unwrap();
     assert!(ds.records[0].hand_mano.is_some() && ds.records[1].hand_mano.is_none());

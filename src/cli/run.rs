@@ -51,6 +51,10 @@ pub struct SplitArgs {
     /// Folder with MANO_RIGHT.pkl and MANO_LEFT.pkl (raw DexYCB and MOW hands).
     #[arg(long)]
     pub mano_dir: Option<PathBuf>,
+    /// ObMan raw layout: which `o` objects of a ShapeNet model are the GT
+    /// object: `first` (default; ObMan's toolkit loads the first) or `all`.
+    #[arg(long, value_enum)]
+    pub obman_objects: Option<crate::datasets::MeshObjects>,
     /// Cache folder (synth benchmark, GT surface samples); see the README for the default.
     #[arg(long)]
     pub cache_dir: Option<PathBuf>,
@@ -79,6 +83,7 @@ impl SplitArgs {
             split_file: self.split_file.clone(),
             frame_list: self.frame_list.clone(),
             mano: std::sync::Arc::new(crate::datasets::hands::ManoDir::new(self.mano_dir.clone())),
+            obman_objects: self.obman_objects,
         })
     }
 }

@@ -428,6 +428,7 @@ pub fn load_raw(root: &Path, split: &str, ids: Option<Vec<String>>, mano: &ManoD
             id: name,
             ann_id,
             gt_mesh: model,
+            gt_mesh_objects: crate::datasets::MeshObjects::All,
             gt_mesh_to_camera: Some(labels.obj_transform),
             obj_name: super::ycb::name_of_id(meta.ycb_ids[meta.grasp]).map(String::from),
             obj_transform: labels.obj_transform,

@@ -2,7 +2,9 @@
 //! a dataset does not resample its meshes. The key is the sha256 of: the
 //! mesh file's bytes, the mesh-to-camera transform, the sampler version, the
 //! point count and the sample's seed of stream `gt-surface`. An entry is a
-//! small header plus the points as little-endian f32; a damaged or foreign
+//! small header plus the points as little-endian f32; the part of the file
+//! that is the GT (`MeshObjects::First`) joins the key when it is not the
+//! whole file. A damaged or foreign
 //! entry is ignored (and rewritten), never trusted.
 
 use crate::geometry::sampler::SURFACE_SAMPLER_VERSION as SAMPLER_VERSION;
@@ -18,9 +20,13 @@ pub fn dir(cache_root: &Path) -> PathBuf {
 }
 
 /// The cache key of one sample's GT points.
-pub fn key(mesh_bytes: &[u8], to_camera: Option<&Mat4>, n_points: usize, seed: u64) -> String {
+pub fn key(mesh_bytes: &[u8], to_camera: Option<&Mat4>, objects: super::MeshObjects, n_points: usize, seed: u64) -> String {
     let mut h = Sha256::new();
     h.update(b"hortbench gt-samples\n");
+    // Only a part adds to the key, so whole-file entries keep their keys.
+    if objects == super::MeshObjects::First {
+        h.update(b"first object\n");
+    }
     h.update((mesh_bytes.len() as u64).to_le_bytes());
     h.update(mesh_bytes);
     match to_camera {
@@ -74,12 +80,19 @@ mod tests {
     fn round_trip_and_key_sensitivity() {
         let t = tempfile::tempdir().unwrap();
         let pts = vec![[1.0f32, 2.0, 3.0], [-0.5, 0.25, 1e-7]];
-        let k = key(b"v 0 0 0", None, 2, 7);
+        use crate::datasets::MeshObjects::{All, First};
+        let k = key(b"v 0 0 0", None, All, 2, 7);
         assert!(get(t.path(), &k, 2).is_none());
         put(t.path(), &k, &pts).unwrap();
         assert_eq!(get(t.path(), &k, 2).unwrap(), pts);
         assert!(get(t.path(), &k, 3).is_none(), "a different count is a miss");
-        for other in [key(b"v 0 0 1", None, 2, 7), key(b"v 0 0 0", None, 2, 8), key(b"v 0 0 0", None, 3, 7), key(b"v 0 0 0", Some(&[[0.0; 4]; 4]), 2, 7)] {
+        for other in [
+            key(b"v 0 0 1", None, All, 2, 7),
+            key(b"v 0 0 0", None, All, 2, 8),
+            key(b"v 0 0 0", None, All, 3, 7),
+            key(b"v 0 0 0", Some(&[[0.0; 4]; 4]), All, 2, 7),
+            key(b"v 0 0 0", None, First, 2, 7),
+        ] {
             assert_ne!(other, k);
         }
         std::fs::write(t.path().join(format!("{k}.bin")), b"garbage").unwrap();

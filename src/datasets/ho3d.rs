@@ -170,6 +170,7 @@ pub fn record(root: &Path, id: &str, name: &str, joints_gl: &[Vec3], verts_gl: &
         id: name.to_string(),
         ann_id: id.to_string(),
         gt_mesh: root.join("models").join(&obj_name).join(super::ycb::MODEL_FILE),
+        gt_mesh_objects: crate::datasets::MeshObjects::All,
         gt_mesh_to_camera: Some(obj_transform),
         obj_name: Some(obj_name),
         obj_transform,

@@ -161,6 +161,7 @@ fn parse_annotation(path: &Path, i: usize, a: &Value) -> Result<(String, Record)
         id: id.clone(),
         ann_id: id.clone(),
         gt_mesh: PathBuf::new(),
+        gt_mesh_objects: crate::datasets::MeshObjects::All,
         gt_mesh_to_camera: None,
         obj_name,
         obj_transform,

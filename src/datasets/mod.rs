@@ -24,4 +24,4 @@ pub mod synth;
 pub mod synth_hand;
 pub mod ycb;
 
-pub use record::{Dataset, HandSide, Record};
+pub use record::{Dataset, HandSide, MeshObjects, Record};

@@ -199,6 +199,7 @@ pub fn record(root: &Path, file: &Path, i: usize, e: &Value, mano: &ManoDir) -> 
         id: o.id,
         ann_id: o.ann_id,
         gt_mesh: o.model,
+        gt_mesh_objects: crate::datasets::MeshObjects::All,
         gt_mesh_to_camera: Some(o.to_camera),
         obj_name: o.obj_name,
         obj_transform: o.obj_transform,

@@ -15,8 +15,14 @@
 //! - UNCONFIRMED: HORT samples the GT from AlignSDF's `mesh_obj/<id>.obj`
 //!   files, which are presumably this same posed model; the raw route uses
 //!   the ShapeNet model itself.
+//! - A ShapeNet OBJ with several `o` objects: ObMan's toolkit keeps the
+//!   first one (`get_obj_verts_faces` → `fast_load_obj(f)[0]`), and so does
+//!   this loader by default ([`MeshObjects::First`]). Whether AlignSDF's
+//!   `mesh_obj` files were made that way, and whether real ShapeNet models
+//!   used by ObMan have several objects, is UNCONFIRMED (no real file has
+//!   been seen): `--obman-objects all` takes the whole file instead.
 
-use super::record::{Dataset, HandSide, Record};
+use super::record::{Dataset, HandSide, MeshObjects, Record};
 use super::split::{split_hash, validate_id};
 use crate::formats::pickle::{self, Value};
 use crate::geometry::vecmath::{Mat3, Mat4, Vec3, polar_rotation, rigid};
@@ -45,8 +51,9 @@ fn points(v: &Value, file: &Path, key: &str, n: usize) -> Result<Vec<Vec3>> {
 }
 
 /// Loads the test samples `ids` (8-digit prefixes; `None` = every
-/// `test/meta/*.pkl`) of an ObMan release at `root`.
-pub fn load_raw(root: &Path, ids: Option<Vec<String>>, split_file: PathBuf) -> Result<Dataset> {
+/// `test/meta/*.pkl`) of an ObMan release at `root`; `objects` says which
+/// objects of each ShapeNet model are the GT.
+pub fn load_raw(root: &Path, ids: Option<Vec<String>>, split_file: PathBuf, objects: MeshObjects) -> Result<Dataset> {
     let meta_dir = root.join("test/meta");
     let ids = match ids {
         Some(ids) => ids,
@@ -65,7 +72,7 @@ pub fn load_raw(root: &Path, ids: Option<Vec<String>>, split_file: PathBuf) -> R
     let mut records = Vec::with_capacity(ids.len());
     for id in &ids {
         validate_id(id).map_err(|m| Error::format(&split_file, m))?;
-        records.push(super::record::or_unavailable(record(root, id), id, id)?);
+        records.push(super::record::or_unavailable(record(root, id, objects), id, id)?);
     }
     records.sort_by(|a, b| a.id.cmp(&b.id));
     Ok(Dataset {
@@ -80,7 +87,7 @@ pub fn load_raw(root: &Path, ids: Option<Vec<String>>, split_file: PathBuf) -> R
 }
 
 /// The record of test sample `id`.
-pub fn record(root: &Path, id: &str) -> Result<Record> {
+pub fn record(root: &Path, id: &str, objects: MeshObjects) -> Result<Record> {
     let file = root.join("test/meta").join(format!("{id}.pkl"));
     let meta = pickle::load(&file)?;
     let a = meta.f64s(&file, "affine_transform", &[4, 4])?;
@@ -99,6 +106,7 @@ pub fn record(root: &Path, id: &str) -> Result<Record> {
         id: id.to_string(),
         ann_id: id.to_string(),
         gt_mesh: root.join("ShapeNetCore.v2").join(&class_id).join(&sample_id).join("models/model_normalized.obj"),
+        gt_mesh_objects: objects,
         gt_mesh_to_camera: Some(gl_to_cv_transform(&affine)),
         obj_name: Some(format!("{class_id}/{sample_id}")),
         obj_transform,

@@ -3,6 +3,17 @@
 use crate::geometry::vecmath::{Mat4, Vec3};
 use std::path::PathBuf;
 
+/// Which objects of a GT mesh file form the GT object.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum MeshObjects {
+    /// The whole file (every `o` object): every layout but raw ObMan.
+    #[default]
+    All,
+    /// The first `o` object with faces, as ObMan's toolkit loads a ShapeNet
+    /// model (`fast_load_obj(f)[0]`; [`crate::formats::obj_official::read_obman_first_object`]).
+    First,
+}
+
 /// Which hand holds the object.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -26,6 +37,8 @@ pub struct Record {
     pub ann_id: String,
     /// The GT object mesh file.
     pub gt_mesh: PathBuf,
+    /// Which of its objects are the GT ([`Record::read_gt_mesh`]).
+    pub gt_mesh_objects: MeshObjects,
     /// A similarity transform (rotation, uniform scale, optional reflection,
     /// translation) from the mesh file's frame to the camera frame: HO3D and
     /// the raw releases store object models in their own frame. `None` when
@@ -75,6 +88,15 @@ pub fn or_unavailable(r: crate::Result<Record>, id: &str, ann_id: &str) -> crate
 }
 
 impl Record {
+    /// Reads the GT object mesh (mesh-file frame; see `gt_mesh_to_camera`):
+    /// the file, or the part of it [`Record::gt_mesh_objects`] selects.
+    pub fn read_gt_mesh(&self) -> crate::Result<crate::geometry::TriMesh> {
+        match self.gt_mesh_objects {
+            MeshObjects::All => crate::formats::read_mesh(&self.gt_mesh),
+            MeshObjects::First => crate::formats::obj_official::read_obman_first_object(&self.gt_mesh),
+        }
+    }
+
     /// A split sample whose files could not be read: every other field is a
     /// placeholder that nothing reads, since the scorer stops at `unavailable`.
     pub fn unavailable(id: &str, ann_id: &str, reason: String) -> Record {
@@ -83,6 +105,7 @@ impl Record {
             id: id.into(),
             ann_id: ann_id.into(),
             gt_mesh: PathBuf::new(),
+            gt_mesh_objects: MeshObjects::All,
             gt_mesh_to_camera: None,
             obj_name: None,
             obj_transform: I,

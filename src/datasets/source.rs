@@ -5,7 +5,7 @@
 
 use super::catalog::{DatasetName, official_layout, split_spec};
 use super::hands::ManoDir;
-use super::record::Dataset;
+use super::record::{Dataset, MeshObjects};
 use super::split::{read_split, split_hash};
 use super::{dexycb, ho3d, layout, mow, obman};
 use crate::{Error, Result};
@@ -41,6 +41,10 @@ pub struct Source {
     pub frame_list: Option<PathBuf>,
     /// The MANO models, for raw layouts that store hands as MANO parameters.
     pub mano: std::sync::Arc<ManoDir>,
+    /// ObMan, raw layout: which objects of a ShapeNet OBJ are the GT
+    /// (`--obman-objects`; `None` = [`MeshObjects::First`], ObMan's toolkit).
+    /// Given for any other dataset or layout, it is an error.
+    pub obman_objects: Option<MeshObjects>,
 }
 
 /// The raw-release files each dataset's root must hold.
@@ -94,6 +98,16 @@ pub fn detect(src: &Source) -> Result<LayoutKind> {
 pub fn open(src: &Source) -> Result<Dataset> {
     let spec = split_spec(src.dataset, &src.split)?;
     let kind = detect(src)?;
+    if let Some(o) = src.obman_objects
+        && (src.dataset != DatasetName::Obman || kind != LayoutKind::Raw)
+    {
+        return Err(Error::Config(format!(
+            "--obman-objects {} applies to the raw ObMan release only (ShapeNet models); {} in the {} layout has none",
+            format!("{o:?}").to_lowercase(),
+            src.dataset.as_str(),
+            format!("{kind:?}").to_lowercase()
+        )));
+    }
     let mut ds = match kind {
         LayoutKind::Official | LayoutKind::Auto => {
             let mut l = official_layout(src.dataset, &src.split)?;
@@ -110,7 +124,7 @@ pub fn open(src: &Source) -> Result<Dataset> {
             let split_file = src.split_file.clone().unwrap_or_else(|| PathBuf::from(format!("(rule of splits/{}_{}.toml)", spec.dataset, spec.split)));
             match src.dataset {
                 DatasetName::Synth => return Err(Error::Config("synth has no raw layout".into())),
-                DatasetName::Obman => obman::load_raw(&src.root, ids, split_file)?,
+                DatasetName::Obman => obman::load_raw(&src.root, ids, split_file, src.obman_objects.unwrap_or(MeshObjects::First))?,
                 DatasetName::Dexycb => dexycb::load_raw(&src.root, &src.split, ids, &src.mano, split_file)?,
                 DatasetName::Ho3d => ho3d::load_raw(&src.root, ids, src.frame_list.as_deref(), split_file)?,
                 DatasetName::Mow => mow::load_raw(&src.root, ids, &src.mano, split_file)?,

@@ -282,7 +282,7 @@ fn gt_mesh(record: &Record) -> std::result::Result<crate::geometry::TriMesh, Str
     if let Some(why) = &record.unavailable {
         return Err(format!("sample not loaded: {why}"));
     }
-    let mut m = crate::formats::read_mesh(&record.gt_mesh).map_err(|e| e.to_string())?;
+    let mut m = record.read_gt_mesh().map_err(|e| e.to_string())?;
     if let Some(t) = &record.gt_mesh_to_camera {
         m = m.transformed(t);
     }
