@@ -374,6 +374,50 @@ fn predict_one_image() {
     assert!(err.contains("hand.json") && err.contains("verts") && err.contains("expected 778"), "{err}");
 }
 
+/// `hortbench predict` on PNG images (two of HORT's eight demo images are
+/// PNG, 350×350 RGB): RGB and RGBA files of odd sizes, and a PNG whose name
+/// says `.jpg` (the format is told by the signature). Regression (issue 18):
+/// only JPEG used to be read ("JPEG: ..." error on a PNG).
+#[test]
+fn predict_reads_png_images() {
+    let dir = tempfile::tempdir().unwrap();
+    let w = dir.path().join("tiny.safetensors");
+    Checkpoint::random(&HortConfig::tiny(), 4).unwrap().save_safetensors(&w).unwrap();
+    let input = synthetic_input(&HortConfig::tiny());
+    let hp = dir.path().join("hand.json");
+    std::fs::write(&hp, serde_json::json!({ "verts": input.verts, "joints": input.joints }).to_string()).unwrap();
+    for (name, (iw, ih), color) in [("rgb.png", (35, 23), png::ColorType::Rgb), ("rgba.png", (22, 21), png::ColorType::Rgba), ("png_named.jpg", (16, 16), png::ColorType::Rgb)] {
+        let ch = if color == png::ColorType::Rgba { 4 } else { 3 };
+        let pixels: Vec<u8> = (0..iw * ih * ch).map(|i| (i * 37 % 251) as u8).collect();
+        let mut bytes = Vec::new();
+        {
+            let mut enc = png::Encoder::new(&mut bytes, iw as u32, ih as u32);
+            enc.set_color(color);
+            enc.set_depth(png::BitDepth::Eight);
+            enc.write_header().unwrap().write_image_data(&pixels).unwrap();
+        }
+        let img = dir.path().join(name);
+        std::fs::write(&img, &bytes).unwrap();
+        let out = dir.path().join(format!("out-{name}"));
+        std::fs::create_dir_all(&out).unwrap();
+        let o = common::hortbench(&[
+            "predict", "--image", img.to_str().unwrap(), "--hand", hp.to_str().unwrap(), "--weights", w.to_str().unwrap(), "--preset", "tiny",
+            "--bbox", "2,3,12,10", "--out", out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{name}: {}", String::from_utf8_lossy(&o.stderr));
+        let stem = name.rsplit_once('.').unwrap().0;
+        let p = hortbench::formats::hort_json::parse(common::read(&out.join(format!("{stem}.json"))).as_bytes()).unwrap();
+        assert_eq!(p.pointclouds_up.len(), 2048, "{name}");
+    }
+    // Neither JPEG nor PNG: an error naming the file.
+    let bad = dir.path().join("x.gif");
+    std::fs::write(&bad, b"GIF89a....").unwrap();
+    let o = common::hortbench(&["predict", "--image", bad.to_str().unwrap(), "--hand", hp.to_str().unwrap(), "--weights", w.to_str().unwrap(), "--preset", "tiny", "--bbox", "0,0,4,4"]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("x.gif") && err.contains("not a JPEG or PNG"), "{err}");
+}
+
 /// A 16×16 baseline JPEG (grey), written by hand: SOI, DQT, SOF0, DHT, SOS
 /// with all-zero DC/AC coefficients, EOI.
 fn tiny_jpeg() -> Vec<u8> {

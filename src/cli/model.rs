@@ -43,7 +43,7 @@ pub fn load_model(weights: &Path, preset: Preset, quiet: bool) -> Result<crate::
 /// Arguments of `hortbench predict`.
 #[derive(Args, Debug)]
 pub struct PredictArgs {
-    /// The RGB image (JPEG).
+    /// The RGB image (JPEG or PNG).
     #[arg(long)]
     pub image: PathBuf,
     /// The hand: a JSON file with `verts` (778×3) and `joints` (21×3, OpenPose
@@ -99,7 +99,7 @@ pub fn predict(a: PredictArgs) -> Result<i32> {
         Some(_) => return Err(Error::Config("--intrinsics needs four numbers fx,fy,cx,cy".into())),
         None => CameraMode::Demo,
     };
-    let img = RgbImage::read_jpeg(&a.image)?;
+    let img = RgbImage::read(&a.image)?;
     let hand = Hand::read_json(&a.hand)?;
     let model = load_model(&a.weights, a.preset, false)?;
     let size = model.config().image;

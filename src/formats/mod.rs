@@ -5,6 +5,7 @@
 pub mod array;
 pub mod csv_records;
 pub mod hort_json;
+pub mod image;
 pub mod jpeg;
 pub mod jsonv;
 pub mod npy;

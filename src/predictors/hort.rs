@@ -156,7 +156,7 @@ impl HortPredictor {
         let root = self.root.as_deref().ok_or_else(|| invalid("no dataset root to find images in"))?;
         let cands = image_candidates(&self.dataset, root, &record.id);
         match cands.iter().find(|p| p.is_file()) {
-            Some(p) => RgbImage::read_jpeg(p).map_err(|e| invalid(e.to_string())),
+            Some(p) => RgbImage::read(p).map_err(|e| invalid(e.to_string())),
             None => Err(invalid(format!(
                 "no image found for `{}` (looked for {})",
                 record.id,

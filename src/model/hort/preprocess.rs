@@ -36,12 +36,29 @@ pub struct RgbImage {
 }
 
 impl RgbImage {
+    /// Decodes a JPEG or PNG file, told apart by their signatures (HORT's
+    /// demo images are both, whatever the extension says).
+    pub fn read(path: &std::path::Path) -> crate::Result<Self> {
+        let bytes = crate::error::read_file(path)?;
+        if crate::formats::image::is_png(&bytes) {
+            let (width, height, data) = crate::formats::image::decode_png_rgb(&bytes, path)?;
+            return Ok(RgbImage { width, height, data });
+        }
+        if !bytes.starts_with(&[0xFF, 0xD8]) {
+            return Err(crate::Error::format(path, "not a JPEG or PNG image (unknown signature)"));
+        }
+        Self::jpeg_from_bytes(&bytes, path)
+    }
+
     /// Decodes a JPEG file.
     pub fn read_jpeg(path: &std::path::Path) -> crate::Result<Self> {
-        let bytes = crate::error::read_file(path)?;
+        Self::jpeg_from_bytes(&crate::error::read_file(path)?, path)
+    }
+
+    fn jpeg_from_bytes(bytes: &[u8], path: &std::path::Path) -> crate::Result<Self> {
         use zune_jpeg::zune_core::{bytestream::ZCursor, colorspace::ColorSpace, options::DecoderOptions};
         let opts = DecoderOptions::default().jpeg_set_out_colorspace(ColorSpace::RGB);
-        let mut dec = zune_jpeg::JpegDecoder::new_with_options(ZCursor::new(&bytes[..]), opts);
+        let mut dec = zune_jpeg::JpegDecoder::new_with_options(ZCursor::new(bytes), opts);
         let data = dec.decode().map_err(|e| crate::Error::format(path, format!("JPEG: {e:?}")))?;
         let (w, h) = dec.dimensions().ok_or_else(|| crate::Error::format(path, "JPEG: no dimensions"))?;
         if data.len() != w * h * 3 {
