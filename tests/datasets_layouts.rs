@@ -123,7 +123,7 @@ fn obman_official_layout_has_the_fixed_camera() {
 fn obman_raw_keeps_the_first_object_of_a_shapenet_model() {
     let (_t, raw, off) = dirs();
     fixtures::obman(&raw, &off);
-    let model = raw.join("ShapeNetCore.v2/02876657/model0/models/model_normalized.obj");
+    let model = raw.join("ShapeNetCore.v2/02876657").join(fixtures::OBMAN_MODEL_IDS[0]).join("models/model_normalized.obj");
     let text = std::fs::read_to_string(&model).unwrap();
     let n = text.lines().filter(|l| l.starts_with("v ")).count();
     // A second object: a 1 m² triangle 3 m away, never read by ObMan's loader.

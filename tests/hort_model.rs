@@ -338,7 +338,7 @@ fn predict_one_image() {
     let w = dir.path().join("tiny.safetensors");
     Checkpoint::random(&HortConfig::tiny(), 4).unwrap().save_safetensors(&w).unwrap();
     let img = dir.path().join("img.jpg");
-    std::fs::write(&img, tiny_jpeg()).unwrap();
+    std::fs::write(&img, common::fixtures::tiny_jpeg()).unwrap();
     let input = synthetic_input(&HortConfig::tiny());
     let hand = serde_json::json!({ "verts": input.verts, "joints": input.joints });
     let hp = dir.path().join("hand.json");
@@ -416,27 +416,6 @@ fn predict_reads_png_images() {
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("x.gif") && err.contains("not a JPEG or PNG"), "{err}");
-}
-
-/// A 16×16 baseline JPEG (grey), written by hand: SOI, DQT, SOF0, DHT, SOS
-/// with all-zero DC/AC coefficients, EOI.
-fn tiny_jpeg() -> Vec<u8> {
-    let mut j = vec![0xFF, 0xD8];
-    // DQT: table 0, all ones.
-    j.extend([0xFF, 0xDB, 0x00, 0x43, 0x00]);
-    j.extend([1u8; 64]);
-    // SOF0: 8-bit, 16×16, 1 component (grey), 1×1 sampling, table 0.
-    j.extend([0xFF, 0xC0, 0x00, 0x0B, 0x08, 0x00, 0x10, 0x00, 0x10, 0x01, 0x01, 0x11, 0x00]);
-    // DHT DC table 0: one code of length 1 for category 0.
-    j.extend([0xFF, 0xC4, 0x00, 0x14, 0x00, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0x00]);
-    // DHT AC table 0: one code of length 1 for EOB (0x00).
-    j.extend([0xFF, 0xC4, 0x00, 0x14, 0x10, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0x00]);
-    // SOS: 1 component, tables 0/0, spectral 0..63.
-    j.extend([0xFF, 0xDA, 0x00, 0x08, 0x01, 0x01, 0x00, 0x00, 0x3F, 0x00]);
-    // 4 blocks × (DC code '0' + EOB '0') = 8 zero bits.
-    j.push(0x00);
-    j.extend([0xFF, 0xD9]);
-    j
 }
 
 #[test]

@@ -82,6 +82,9 @@ pub const MANO_TO_HORT: [usize; 21] = [0, 13, 14, 15, 16, 1, 2, 3, 17, 4, 5, 6, 
 // ---------------------------------------------------------------- ObMan
 
 pub const OBMAN_IDS: [&str; 2] = ["00000003", "00000007"];
+/// The fixture's ShapeNet model ids: 30 and 31 hex digits, as some real
+/// ObMan models have (shapenet_grasps_splits.csv), not the usual 32.
+pub const OBMAN_MODEL_IDS: [&str; 2] = ["0a1b2c3d4e5f60718293a4b5c6d7e8", "f0e1d2c3b4a5968778695a4b3c2d1e0"];
 pub const OBMAN_SCALE: f64 = 0.85;
 
 /// Writes the same samples as an ObMan release (`raw`) and in the official layout (`official`).
@@ -96,7 +99,7 @@ pub fn obman(raw: &Path, official: &Path) {
             let d = [v[0] - t[0], v[1] - t[1], v[2] - t[2]];
             mv(&mt(&r), d).map(|x| x / OBMAN_SCALE)
         });
-        let (class, model_id) = ("02876657", format!("model{k}"));
+        let (class, model_id) = ("02876657", OBMAN_MODEL_IDS[k].to_string());
         let mdir = raw.join("ShapeNetCore.v2").join(class).join(&model_id).join("models");
         std::fs::create_dir_all(&mdir).unwrap();
         write_mesh(&mdir.join("model_normalized.obj"), &model).unwrap();
@@ -748,4 +751,146 @@ fn model_forward(model: &hortbench::model::mano::ManoModel, pose_m: &[f64], beta
     let p = ManoParams::from_pose_coeffs(&pose_m[..48], betas, [pose_m[48], pose_m[49], pose_m[50]]).unwrap();
     let out = model.forward(&p, &ManoOptions { use_pca: true, flat_hand_mean: false, center_idx: None }).unwrap();
     (out.verts, out.joints.to_vec())
+}
+
+// ------------------------------------------------ DexYCB, one real-style frame
+
+/// The YCB ids of the real Any6D DexYCB frame's sequence, in `pose_y`
+/// order (006_mustard_bottle, 007_tuna_fish_can, 024_bowl, 040_large_marker).
+pub const DEX_FRAME_YCB_IDS: [u64; 4] = [5, 6, 13, 18];
+
+/// A minimal DexYCB release around one frame's files, for the real frame
+/// of ../shared and its fixture twin: every subject folder, subject 3 with
+/// five sequences whose fifth (the s0-test one) has `meta.yml` (the four
+/// objects, grasping the first, right hand, one frame), every camera
+/// holding `labels` as `labels_000000.npz` and `intrinsics` as its
+/// `calibration/intrinsics/<serial>_640x480.yml`, zero betas, and `model`
+/// as `models/006_mustard_bottle/textured_simple.obj`. The frame of camera
+/// 836212060125 is annotation id 00000000.
+pub fn dexycb_one_frame(raw: &Path, labels: &[u8], intrinsics: &[u8], model: &Path) {
+    use hortbench::datasets::dexycb::{SERIALS, SUBJECTS};
+    for s in SUBJECTS {
+        std::fs::create_dir_all(raw.join(s)).unwrap();
+    }
+    let seq = raw.join(SUBJECTS[2]).join(DEX_SEQ);
+    for q in 0..4 {
+        std::fs::create_dir_all(raw.join(SUBJECTS[2]).join(format!("20200820_10{q}000"))).unwrap();
+    }
+    let serials: Vec<String> = SERIALS.iter().map(|x| format!("- '{x}'")).collect();
+    let ids: Vec<String> = DEX_FRAME_YCB_IDS.iter().map(|i| format!("- {i}")).collect();
+    std::fs::create_dir_all(&seq).unwrap();
+    std::fs::write(
+        seq.join("meta.yml"),
+        format!(
+            "serials:\n{}\nnum_frames: 1\nextrinsics: '20200820_135000'\nycb_ids:\n{}\nycb_grasp_ind: 0\nmano_sides:\n- right\nmano_calib:\n- 20200820-subject-03_right\n",
+            serials.join("\n"),
+            ids.join("\n")
+        ),
+    )
+    .unwrap();
+    let intr = raw.join("calibration/intrinsics");
+    std::fs::create_dir_all(&intr).unwrap();
+    for serial in SERIALS {
+        std::fs::create_dir_all(seq.join(serial)).unwrap();
+        std::fs::write(seq.join(serial).join("labels_000000.npz"), labels).unwrap();
+        std::fs::write(intr.join(format!("{serial}_640x480.yml")), intrinsics).unwrap();
+    }
+    let m = raw.join("calibration/mano_20200820-subject-03_right");
+    std::fs::create_dir_all(&m).unwrap();
+    std::fs::write(m.join("mano.yml"), format!("betas:\n{}\n", ["- 0.0"; 10].join("\n"))).unwrap();
+    let d = raw.join("models/006_mustard_bottle");
+    std::fs::create_dir_all(&d).unwrap();
+    std::fs::copy(model, d.join("textured_simple.obj")).unwrap();
+}
+
+/// The colour camera of the fixture intrinsics yml ([`dexycb_intrinsics_yml`]).
+pub const DEX_FRAME_K: [f64; 4] = [616.25, 616.5, 308.75, 248.5];
+
+/// An intrinsics yml as DexYCB's calibration writes it: `color:` and
+/// `depth:` blocks (fx, fy, ppx, ppy), and `extrinsics: !!python/tuple` as a
+/// *block* sequence of 12 floats (depth → colour 3×4), ending with "\n".
+pub fn dexycb_intrinsics_yml() -> String {
+    let [fx, fy, cx, cy] = DEX_FRAME_K;
+    let ext = [1.0, 0.002, -0.006, 0.015, -0.002, 1.0, 0.0057, -1.9e-5, 0.006, -0.0057, 1.0, -0.00014];
+    format!(
+        "color:\n  fx: {fx}\n  fy: {fy}\n  ppx: {cx}\n  ppy: {cy}\ndepth:\n  fx: 596.75\n  fy: 596.75\n  ppx: 320.5\n  ppy: 237.5\nextrinsics: !!python/tuple\n{}\n",
+        ext.iter().map(|x| format!("- {x:?}")).collect::<Vec<_>>().join("\n")
+    )
+}
+
+/// A `labels_%06d.npz` as np.savez_compressed writes DexYCB's (deflated),
+/// members in the real order: `seg` |u1 (480, 640) with labels 0, the four
+/// object ids and 255; `pose_y` <f4 (4, 3, 4); `pose_m` <f4 (1, 51);
+/// `joint_3d` <f4 (1, 21, 3); `joint_2d` <f4 (1, 21, 2). The hand is there
+/// but mostly left of the image (joint x from −50 to 13 px), so HORT's s0
+/// rule (joints strictly inside) drops the frame. `joint_2d` is `joint_3d`
+/// projected with [`DEX_FRAME_K`].
+pub fn dexycb_labels_npz(path: &Path) {
+    use hortbench::formats::array::{ArrayData, NdArray};
+    let mut seg = vec![0u8; 480 * 640];
+    for (b, &l) in DEX_FRAME_YCB_IDS.iter().chain(&[255u64]).enumerate() {
+        for y in 100 + 40 * b..130 + 40 * b {
+            for x in 300..340 {
+                seg[y * 640 + x] = l as u8;
+            }
+        }
+    }
+    let mut pose_y = Vec::new();
+    for i in 0..4 {
+        pose_y.extend([1.0, 0.0, 0.0, 0.05 * i as f64, 0.0, 1.0, 0.0, 0.02, 0.0, 0.0, 1.0, 0.8]);
+    }
+    let mut pose_m: Vec<f64> = (0..48).map(|i| 0.02 * ((i % 7) as f64 - 3.0)).collect();
+    pose_m.extend([-0.636, 0.197, 0.988]);
+    let [fx, fy, cx, cy] = DEX_FRAME_K;
+    let (mut j3, mut j2) = (Vec::new(), Vec::new());
+    for q in 0..21 {
+        let (u, v, z) = (-50.0 + 3.15 * q as f64, 200.0 + 2.0 * q as f64, 0.95 + 0.002 * q as f64);
+        let p = [f32r((u - cx) * z / fx), f32r((v - cy) * z / fy), f32r(z)];
+        j3.extend(p);
+        j2.extend([f32r(fx * p[0] / p[2] + cx), f32r(fy * p[1] / p[2] + cy)]);
+    }
+    let arrays = [
+        ("seg", NdArray::new(vec![480, 640], ArrayData::U8(seg)).unwrap()),
+        ("pose_y", npz_f32(&[4, 3, 4], &pose_y)),
+        ("pose_m", npz_f32(&[1, 51], &pose_m)),
+        ("joint_3d", npz_f32(&[1, 21, 3], &j3)),
+        ("joint_2d", npz_f32(&[1, 21, 2], &j2)),
+    ];
+    let refs: Vec<(&str, &NdArray)> = arrays.iter().map(|(n, a)| (*n, a)).collect();
+    hortbench::formats::npz::write(path, &refs, true).unwrap();
+}
+
+/// A JPEG with an EXIF APP1 segment (a little-endian TIFF header with one
+/// IFD entry) right after SOI, as camera and Lightroom exports carry.
+pub fn with_exif(jpeg: &[u8]) -> Vec<u8> {
+    let tiff: [u8; 26] = [b'I', b'I', 42, 0, 8, 0, 0, 0, 1, 0, 0x31, 0x01, 2, 0, 4, 0, 0, 0, b'h', b'b', b'0', 0, 0, 0, 0, 0];
+    let mut seg = b"Exif\0\0".to_vec();
+    seg.extend(tiff);
+    let mut out = jpeg[..2].to_vec();
+    out.extend([0xFF, 0xE1]);
+    out.extend(((seg.len() + 2) as u16).to_be_bytes());
+    out.extend(seg);
+    out.extend(&jpeg[2..]);
+    out
+}
+
+/// A 16×16 baseline JPEG (grey), written by hand: SOI, DQT, SOF0, DHT, SOS
+/// with all-zero DC/AC coefficients, EOI.
+pub fn tiny_jpeg() -> Vec<u8> {
+    let mut j = vec![0xFF, 0xD8];
+    // DQT: table 0, all ones.
+    j.extend([0xFF, 0xDB, 0x00, 0x43, 0x00]);
+    j.extend([1u8; 64]);
+    // SOF0: 8-bit, 16×16, 1 component (grey), 1×1 sampling, table 0.
+    j.extend([0xFF, 0xC0, 0x00, 0x0B, 0x08, 0x00, 0x10, 0x00, 0x10, 0x01, 0x01, 0x11, 0x00]);
+    // DHT DC table 0: one code of length 1 for category 0.
+    j.extend([0xFF, 0xC4, 0x00, 0x14, 0x00, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0x00]);
+    // DHT AC table 0: one code of length 1 for EOB (0x00).
+    j.extend([0xFF, 0xC4, 0x00, 0x14, 0x10, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0x00]);
+    // SOS: 1 component, tables 0/0, spectral 0..63.
+    j.extend([0xFF, 0xDA, 0x00, 0x08, 0x01, 0x01, 0x00, 0x00, 0x3F, 0x00]);
+    // 4 blocks × (DC code '0' + EOB '0') = 8 zero bits.
+    j.push(0x00);
+    j.extend([0xFF, 0xD9]);
+    j
 }
