@@ -398,7 +398,7 @@ pub fn mow_with(raw: &Path, official: &Path, mano: &Path, style: MowModel) {
         let style = if i == 0 { style } else { MowModel::Plain };
         let seam = |f: usize, c: usize| -> u64 {
             let v = raw_mesh.faces[f][c] as u64;
-            if v % 3 == 0 { 2 * v + (f % 2) as u64 } else { 2 * v }
+            if v.is_multiple_of(3) { 2 * v + (f % 2) as u64 } else { 2 * v }
         };
         let corners: Vec<usize> = match style {
             MowModel::UvSeams => {
