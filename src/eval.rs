@@ -221,14 +221,19 @@ pub struct GtSide {
     pub hand: Option<Result<PreparedHand, Box<ContactResult>>>,
 }
 
-/// Parses, checks and samples the GT mesh of a record from its file's bytes.
-pub fn gt_side(record: &Record, cfg: &EvalConfig, bytes: &Result<Vec<u8>, String>) -> Result<GtSide, SampleFailure> {
+/// Reads, checks and samples the GT mesh of a record.
+pub fn gt_side(record: &Record, cfg: &EvalConfig) -> Result<GtSide, SampleFailure> {
+    gt_side_of_bytes(record, cfg, &RecordInputs::read(record, cfg).gt_bytes)
+}
+
+/// [`gt_side`] from the GT mesh file's bytes, already read (or why they could not be).
+pub fn gt_side_of_bytes(record: &Record, cfg: &EvalConfig, bytes: &Result<Vec<u8>, String>) -> Result<GtSide, SampleFailure> {
     if let Some(why) = &record.unavailable {
         return Err(SampleFailure::new(Status::Invalid, format!("sample not loaded: {why}")));
     }
     let invalid = |m: String| SampleFailure::new(Status::Invalid, format!("GT mesh: {m}"));
     let bytes = bytes.as_ref().map_err(|m| invalid(m.clone()))?;
-    let mut mesh = crate::formats::parse_mesh(&record.gt_mesh, bytes).map_err(|e| invalid(e.to_string()))?;
+    let mut mesh = record.parse_gt_mesh(bytes).map_err(|e| invalid(e.to_string()))?;
     if let Some(m) = &record.gt_mesh_to_camera {
         // A rigid map commutes with area-weighted sampling, so transforming the
         // mesh first equals the official "sample, then transform".
@@ -242,7 +247,7 @@ pub fn gt_side(record: &Record, cfg: &EvalConfig, bytes: &Result<Vec<u8>, String
         return Ok(gt);
     };
     let seed = crate::rng::stream_seed(cfg.seed, "gt-surface", &record.id);
-    let key = crate::datasets::gt_cache::key(bytes, record.gt_mesh_to_camera.as_ref(), cfg.gt_points, seed);
+    let key = crate::datasets::gt_cache::key(bytes, record.gt_mesh_to_camera.as_ref(), record.gt_mesh_objects, cfg.gt_points, seed);
     let points = match crate::datasets::gt_cache::get(dir, &key, cfg.gt_points) {
         Some(p) => p,
         None => {
@@ -439,7 +444,7 @@ pub fn evaluate_with_inputs(
                 }
             }
             if out.iter().any(Option::is_none) {
-                let gt = gt_side(record, cfg, &inputs.gt_bytes);
+                let gt = gt_side_of_bytes(record, cfg, &inputs.gt_bytes);
                 for (k, job) in jobs.iter().enumerate() {
                     if out[k].is_some() {
                         continue;

@@ -279,6 +279,7 @@ fn dataset_witnesses() -> Vec<Witness> {
         w("split-file", &["--split-file", "two.json"]),
         w("frame-list", &["--frame-list", "two.json"]),
         w("mano-dir", &["--mano-dir", "synth"]),
+        w("obman-objects", &["--obman-objects", "all"]),
         w("cache-dir", &["--cache-dir", "cache2"]),
         w("synth-seed", &["--synth-seed", "3"]),
         w("synth-count", &["--synth-count", "2"]),

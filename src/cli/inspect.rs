@@ -34,8 +34,8 @@ impl InspectArgs {
     }
 }
 
-fn mesh_summary(path: &std::path::Path, to_camera: Option<&crate::geometry::vecmath::Mat4>) -> Value {
-    match read_mesh(path) {
+fn mesh_summary(mesh: crate::Result<crate::geometry::TriMesh>, to_camera: Option<&crate::geometry::vecmath::Mat4>) -> Value {
+    match mesh {
         Err(e) => json!({ "error": e.to_string() }),
         Ok(mut m) => {
             if let Some(t) = to_camera {
@@ -70,7 +70,8 @@ pub fn record_json(r: &Record) -> Value {
     if let Some(why) = &r.unavailable {
         return json!({ "id": r.id, "ann_id": r.ann_id, "status": "invalid", "reason": format!("sample not loaded: {why}") });
     }
-    let mesh = mesh_summary(&r.gt_mesh, r.gt_mesh_to_camera.as_ref());
+    // The mesh the scorer reads (the first object of a raw ObMan model, say).
+    let mesh = mesh_summary(r.read_gt_mesh(), r.gt_mesh_to_camera.as_ref());
     let (status, reason) = match mesh.get("error").and_then(Value::as_str) {
         Some(e) => ("invalid", format!("GT mesh: {e}")),
         None => ("ok", String::new()),
@@ -146,7 +147,7 @@ fn inspect_mow_objects(a: &InspectArgs, root: &std::path::Path) -> Result<i32> {
             "obj_name": o.obj_name,
             "gt_mesh": o.model.display().to_string(),
             "gt_mesh_to_camera": o.to_camera,
-            "gt_mesh_camera_frame": mesh_summary(&o.model, Some(&o.to_camera)),
+            "gt_mesh_camera_frame": mesh_summary(read_mesh(&o.model), Some(&o.to_camera)),
             "status": "ok",
             "reason": "",
             "obj_transform": o.obj_transform,

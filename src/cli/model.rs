@@ -44,7 +44,7 @@ pub fn load_model(weights: &Path, preset: Preset, quiet: bool) -> Result<crate::
 #[derive(Args, Debug)]
 #[command(group = clap::ArgGroup::new("box").required(true).multiple(false))]
 pub struct PredictArgs {
-    /// The RGB image (JPEG).
+    /// The RGB image (JPEG or PNG).
     #[arg(long)]
     pub image: PathBuf,
     /// The hand: a JSON file with `verts` (778×3) and `joints` (21×3, OpenPose
@@ -106,7 +106,7 @@ pub fn predict(a: PredictArgs) -> Result<i32> {
         Some(_) => return Err(Error::Config("--intrinsics needs four finite numbers fx,fy,cx,cy with fx, fy > 0".into())),
         None => CameraMode::Demo,
     };
-    let img = RgbImage::read_jpeg(&a.image)?;
+    let img = RgbImage::read(&a.image)?;
     let (w, h) = (img.width as f64, img.height as f64);
     if bbox[0] >= w || bbox[1] >= h || bbox[0] + bbox[2] <= 0.0 || bbox[1] + bbox[3] <= 0.0 {
         return Err(Error::Config(format!(

@@ -56,6 +56,10 @@ pub struct SplitArgs {
     /// the noisy-hand sweep on real datasets).
     #[arg(long)]
     pub mano_dir: Option<PathBuf>,
+    /// ObMan raw layout: which `o` objects of a ShapeNet model are the GT
+    /// object: `first` (default; ObMan's toolkit loads the first) or `all`.
+    #[arg(long, value_enum)]
+    pub obman_objects: Option<crate::datasets::MeshObjects>,
     /// Cache folder (the generated synth benchmark, GT surface samples); see
     /// the README for the default.
     #[arg(long)]
@@ -108,6 +112,7 @@ impl SplitArgs {
             split_file: self.split_file.clone(),
             frame_list: self.frame_list.clone(),
             mano: std::sync::Arc::new(crate::datasets::hands::ManoDir::new(self.mano_dir.clone())),
+            obman_objects: self.obman_objects,
         })
     }
 
@@ -582,7 +587,12 @@ pub(crate) fn load_dataset(a: &SplitArgs) -> Result<Loaded> {
     } else if a.dataset == DatasetName::Synth {
         BTreeMap::from([("source".to_string(), "--root".to_string())])
     } else {
-        BTreeMap::from([("layout".to_string(), layout_name(kind).to_string())])
+        let mut g = BTreeMap::from([("layout".to_string(), layout_name(kind).to_string())]);
+        if a.dataset == DatasetName::Obman && kind == LayoutKind::Raw {
+            let objects = src.obman_objects.unwrap_or(crate::datasets::MeshObjects::First);
+            g.insert("obman_objects".to_string(), format!("{objects:?}").to_lowercase());
+        }
+        g
     };
     Ok(Loaded { dataset, generator, source: src, kind })
 }

@@ -5,11 +5,13 @@
 pub mod array;
 pub mod csv_records;
 pub mod hort_json;
+pub mod image;
 pub mod jpeg;
 pub mod jsonv;
 pub mod npy;
 pub mod npz;
 pub mod obj;
+pub mod obj_official;
 pub mod pickle;
 pub mod ply;
 pub mod yml;

@@ -129,7 +129,7 @@ pub fn config_hash(eval: &EvalConfig, method: &MethodInfo, dataset: &DatasetInfo
         "sampler": crate::geometry::sampler::SURFACE_SAMPLER_VERSION,
         "eval": eval,
         "method": method,
-        "dataset": { "name": dataset.name, "split": dataset.split, "root": dataset.root, "split_hash": dataset.split_hash },
+        "dataset": { "name": dataset.name, "split": dataset.split, "root": dataset.root, "split_hash": dataset.split_hash, "generator": dataset.generator },
     });
     let mut h = Sha256::new();
     h.update(key.to_string().as_bytes());
