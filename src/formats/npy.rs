@@ -10,8 +10,40 @@ pub fn read_points(path: &Path) -> Result<Vec<[f64; 3]>> {
     parse_points(&bytes).map_err(|msg| Error::format(path, msg))
 }
 
+/// Reads the header's `shape` before npyz does (npyz multiplies the
+/// dimensions unchecked: a hostile header overflows it) and refuses one
+/// whose element count overflows or could not fit in the file (at one byte
+/// per element, the smallest dtype).
+fn check_shape(bytes: &[u8]) -> std::result::Result<(), String> {
+    if bytes.len() < 10 || !bytes.starts_with(b"\x93NUMPY") {
+        return Ok(()); // npyz names the problem
+    }
+    let (len, start) = match bytes[6] {
+        1 => (u16::from_le_bytes([bytes[8], bytes[9]]) as usize, 10usize),
+        _ if bytes.len() >= 12 => (u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize, 12),
+        _ => return Ok(()),
+    };
+    let header = String::from_utf8_lossy(&bytes[start..bytes.len().min(start.saturating_add(len))]);
+    let Some(at) = header.find("'shape'").or_else(|| header.find("\"shape\"")) else { return Ok(()) };
+    let rest = &header[at..];
+    let (Some(open), Some(close)) = (rest.find('('), rest.find(')')) else { return Ok(()) };
+    if close < open {
+        return Ok(());
+    }
+    let mut count: u64 = 1;
+    for dim in rest[open + 1..close].split(',').map(str::trim).filter(|d| !d.is_empty()) {
+        let d: u64 = dim.parse().map_err(|_| format!("invalid .npy: shape dimension `{dim}` is not a whole number"))?;
+        count = count.checked_mul(d).ok_or_else(|| format!("invalid .npy: the shape ({}) overflows", &rest[open + 1..close]))?;
+    }
+    if count > bytes.len() as u64 {
+        return Err(format!("the header claims {count} elements ({} rows), but the file holds {} bytes (truncated, or a hostile shape)", rest[open + 1..close].split(',').next().unwrap_or("").trim(), bytes.len()));
+    }
+    Ok(())
+}
+
 /// Parses the bytes of an N×3 float `.npy` array.
 pub fn parse_points(bytes: &[u8]) -> std::result::Result<Vec<[f64; 3]>, String> {
+    check_shape(bytes)?;
     let npy = NpyFile::new(bytes).map_err(|e| format!("invalid .npy: {e}"))?;
     let shape = npy.shape().to_vec();
     if shape.len() != 2 || shape[1] != 3 {
@@ -23,6 +55,12 @@ pub fn parse_points(bytes: &[u8]) -> std::result::Result<Vec<[f64; 3]>, String> 
         DType::Plain(t) => t,
         other => return Err(format!("expected a float32 or float64 array, found dtype {}", other.descr())),
     };
+    // The data must fit in the file before anything is allocated for it: a
+    // header may claim 10¹² rows.
+    let need = shape[0].checked_mul(3 * kind.size_field() as u64);
+    if need.is_none_or(|b| b > bytes.len() as u64) {
+        return Err(format!("the header claims {} rows of 3 × {} bytes, but the file holds {} bytes (truncated, or a hostile shape)", shape[0], kind.size_field(), bytes.len()));
+    }
     let flat: Vec<f64> = match (kind.type_char(), kind.size_field()) {
         (TypeChar::Float, 4) => {
             npy.into_vec::<f32>().map_err(|e| format!("truncated or invalid data: {e}"))?.into_iter().map(f64::from).collect()
@@ -38,6 +76,30 @@ pub fn parse_points(bytes: &[u8]) -> std::result::Result<Vec<[f64; 3]>, String> 
         // Column-major: all x, then all y, then all z.
         Order::Fortran => (0..n).map(|i| [flat[i], flat[n + i], flat[2 * n + i]]).collect(),
     })
+}
+
+#[cfg(test)]
+mod size_tests {
+    /// Regression (issue 23): a header claiming 10¹² rows is refused before allocation.
+    #[test]
+    fn a_hostile_shape_is_refused() {
+        let npy = |shape: &str, data: usize| {
+            let mut h = format!("{{'descr': '<f4', 'fortran_order': False, 'shape': {shape}, }}");
+            while (10 + h.len() + 1) % 64 != 0 {
+                h.push(' ');
+            }
+            h.push('\n');
+            let mut b = b"\x93NUMPY\x01\x00".to_vec();
+            b.extend((h.len() as u16).to_le_bytes());
+            b.extend(h.as_bytes());
+            b.extend(std::iter::repeat_n(0u8, data));
+            b
+        };
+        assert_eq!(super::parse_points(&npy("(2, 3)", 24)).unwrap().len(), 2);
+        let e = super::parse_points(&npy("(1000000000000, 3)", 24)).unwrap_err();
+        assert!(e.contains("1000000000000 rows"), "{e}");
+        assert!(super::parse_points(&npy("(18446744073709551615, 3)", 0)).is_err());
+    }
 }
 
 /// The bytes of a C-order N×3 float32 `.npy` file (format 1.0), for tests,

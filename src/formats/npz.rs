@@ -13,6 +13,9 @@ use crate::{Error, Result};
 use std::io::{Cursor, Read, Write};
 use std::path::Path;
 
+/// The most an archive's members may inflate to, in all (1 GiB).
+pub const MAX_INFLATED: u64 = 1 << 30;
+
 /// Reads every member of an `.npz` file, in archive order; names lose their
 /// `.npy` suffix.
 pub fn read(path: &Path) -> Result<Vec<(String, NdArray)>> {
@@ -25,8 +28,19 @@ pub fn read_bytes(bytes: &[u8], path: &Path) -> Result<Vec<(String, NdArray)>> {
     let mut zip = zip::ZipArchive::new(Cursor::new(bytes)).map_err(|e| Error::format(path, format!("not a valid .npz (zip) archive: {e}")))?;
     let mut out = Vec::with_capacity(zip.len().min(4096));
     // Deflate expands at most ~1032:1, so no honest archive holds more than
-    // this; members that share their data (a zip bomb) could otherwise.
-    let mut allowance = (bytes.len() as u64).saturating_mul(1100).saturating_add(16 << 20);
+    // this; members that share their data (a zip bomb) could otherwise. And
+    // never more than MAX_INFLATED in all (a dataset's label files are a few MB).
+    let mut allowance = (bytes.len() as u64).saturating_mul(1100).saturating_add(16 << 20).min(MAX_INFLATED);
+    // The declared sizes of all members first, from the central directory:
+    // an archive over the allowance is refused before anything is inflated.
+    let mut declared_total: u64 = 0;
+    for i in 0..zip.len() {
+        let m = zip.by_index_raw(i).map_err(|e| Error::format(path, format!("zip member {i}: {e}")))?;
+        declared_total = declared_total.saturating_add(m.size());
+    }
+    if declared_total > allowance {
+        return Err(Error::format(path, format!("the members declare {declared_total} bytes in all, more than this {}-byte archive may hold ({allowance}): refused as a zip bomb", bytes.len())));
+    }
     for i in 0..zip.len() {
         let mut member = zip.by_index(i).map_err(|e| Error::format(path, format!("zip member {i}: {e}")))?;
         let name = String::from_utf8_lossy(member.name_raw()).into_owned();

@@ -61,6 +61,9 @@ pub fn check_records(bytes: &[u8]) -> std::result::Result<(), String> {
         format!("line {}: {msg} (`{}`){cut}", i + 1, String::from_utf8_lossy(&line[..line.len().min(80)]))
     };
     for (i, raw) in bytes.split(|&b| b == b'\n').enumerate() {
+        if raw.len() > MAX_LINE {
+            return Err(format!("line {}: {} bytes long (more than {} KiB): not an OBJ record", i + 1, raw.len(), MAX_LINE >> 10));
+        }
         let line = raw.trim_ascii();
         let mut tokens = line.split(|b| b.is_ascii_whitespace()).filter(|t| !t.is_empty());
         let Some(tag) = tokens.next() else { continue };
@@ -117,6 +120,11 @@ pub fn check_records(bytes: &[u8]) -> std::result::Result<(), String> {
     }
     Ok(())
 }
+
+/// The longest line [`check_records`] accepts: a record of an OBJ file is
+/// short (a face of 1,000 corners is about 20 KiB), and the line is refused
+/// before tobj copies it.
+pub const MAX_LINE: usize = 1 << 20;
 
 /// The index kinds of a face's vertex reference `p/t/n`, in order.
 const KINDS: [&str; 3] = ["position", "texture coordinate", "normal"];

@@ -42,7 +42,73 @@ struct Parsed {
     faces: Vec<[u32; 3]>,
 }
 
+/// The bytes of one value of a PLY scalar type (`None`: not a type name).
+fn type_size(t: &str) -> Option<u64> {
+    Some(match t {
+        "char" | "uchar" | "int8" | "uint8" => 1,
+        "short" | "ushort" | "int16" | "uint16" => 2,
+        "int" | "uint" | "float" | "int32" | "uint32" | "float32" => 4,
+        "double" | "float64" => 8,
+        _ => return None,
+    })
+}
+
+/// Checks the header's element counts against the bytes after it, before
+/// ply-rs-bw allocates for them: every element needs at least one byte (a
+/// line in ASCII; its fixed-size properties, or a list's count, in binary),
+/// and an element with no property (zero bytes per element, so a count
+/// that no file size bounds) is refused. A 75-byte file claiming 10¹¹
+/// vertices is an error, not gigabytes of allocation.
+pub fn check_counts(bytes: &[u8]) -> std::result::Result<(), String> {
+    let Some(end) = bytes.windows(10).position(|w| w == b"end_header") else {
+        return Ok(()); // ply-rs-bw reports the missing header end
+    };
+    let rest = &bytes[end + 10..];
+    let eol = if rest.starts_with(b"\r\n") { 2 } else { usize::from(rest.starts_with(b"\n")) };
+    let body = (rest.len() - eol) as u64;
+    let header = String::from_utf8_lossy(&bytes[..end]);
+    let mut binary = false;
+    // (name, count, minimal bytes per element, property count)
+    let mut elements: Vec<(String, u64, u64, usize)> = Vec::new();
+    for line in header.lines() {
+        let t: Vec<&str> = line.split_whitespace().collect();
+        match t.as_slice() {
+            ["format", f, ..] => binary = f.starts_with("binary"),
+            ["element", name, count] => {
+                let n = count.parse::<u64>().map_err(|_| format!("header: element `{name}` has count `{count}`, not a whole number"))?;
+                elements.push((name.to_string(), n, 0, 0));
+            }
+            ["property", "list", count_type, _, _] => {
+                if let Some(e) = elements.last_mut() {
+                    e.2 += type_size(count_type).unwrap_or(1);
+                    e.3 += 1;
+                }
+            }
+            ["property", ty, _] => {
+                if let Some(e) = elements.last_mut() {
+                    e.2 += type_size(ty).unwrap_or(1);
+                    e.3 += 1;
+                }
+            }
+            _ => {}
+        }
+    }
+    let mut need: u64 = 0;
+    for (name, n, size, props) in &elements {
+        if *n > 0 && *props == 0 {
+            return Err(format!("header: element `{name}` claims {n} records but has no property"));
+        }
+        let per = if binary { (*size).max(1) } else { 1 };
+        need = n.checked_mul(per).and_then(|x| x.checked_add(need)).ok_or_else(|| format!("header: element `{name}` count {n} overflows"))?;
+    }
+    if need > body {
+        return Err(format!("header claims at least {need} bytes of elements, but {body} bytes follow it (truncated, or a hostile count)"));
+    }
+    Ok(())
+}
+
 fn parse(path: &Path, bytes: &[u8], want_faces: bool) -> Result<Parsed> {
+    check_counts(bytes).map_err(|m| Error::format(path, m))?;
     let parser = Parser::<DefaultElement>::new();
     let mut src = bytes;
     let ply = parser.read_ply(&mut src).map_err(|e| Error::format(path, format!("invalid or truncated PLY: {e}")))?;
@@ -165,6 +231,27 @@ pub fn mesh_to_ply(mesh: &TriMesh) -> Vec<u8> {
 /// Writes a triangle mesh as binary little-endian PLY (atomically).
 pub fn write_mesh(path: &Path, mesh: &TriMesh) -> Result<()> {
     crate::error::write_file_atomic(path, &mesh_to_ply(mesh))
+}
+
+#[cfg(test)]
+mod size_tests {
+    /// Regression (issue 23): a 75-byte binary PLY claiming 10¹¹ vertices
+    /// and no property made ply-rs-bw allocate for each (2.5 GB in 3 s).
+    #[test]
+    fn hostile_element_counts_are_refused_before_parsing() {
+        let b = b"ply\nformat binary_little_endian 1.0\nelement vertex 100000000000\nend_header\n";
+        assert!(b.len() < 80);
+        let e = super::check_counts(b).unwrap_err();
+        assert!(e.contains("no property"), "{e}");
+        let b = b"ply\nformat binary_little_endian 1.0\nelement vertex 1000000000000\nproperty float x\nend_header\nabcd";
+        let e = super::check_counts(b).unwrap_err();
+        assert!(e.contains("4000000000000 bytes") && e.contains("4 bytes follow"), "{e}");
+        let b = b"ply\nformat ascii 1.0\nelement vertex 18446744073709551615\nproperty float x\nelement face 2\nproperty list uchar int vertex_indices\nend_header\n";
+        assert!(super::check_counts(b).unwrap_err().contains("overflows"));
+        // A real cloud passes.
+        let ok = super::points_to_ply(&[[0.0, 0.0, 0.5]; 10], None);
+        super::check_counts(&ok).unwrap();
+    }
 }
 
 #[cfg(test)]

@@ -37,6 +37,11 @@ fn j_regressor(v: &Value, path: &Path, n_verts: usize) -> Result<CscMatrix> {
         Value::Sparse(m) => m.clone(),
         Value::Array(a) | Value::Chumpy(a) if a.shape.len() == 2 => {
             let (rows, cols) = (a.shape[0], a.shape[1]);
+            // The shape first: an empty (0, 2^40) array holds no data but
+            // would make the loop below push 2^40 column pointers.
+            if (rows, cols) != (JOINTS, n_verts) {
+                return Err(Error::field(path, key, format!("expected shape ({JOINTS}, {n_verts}), found ({rows}, {cols})")));
+            }
             let dense = a.to_f64();
             let mut m = CscMatrix { shape: (rows, cols), data: Vec::new(), indices: Vec::new(), indptr: vec![0] };
             for c in 0..cols {
@@ -271,6 +276,23 @@ mod tests {
             }
         }
         assert!(j.iter().zip(jj).all(|(a, b)| (a - b).abs() < 1e-15));
+    }
+
+    /// Regression (issue 23): a dense `J_regressor` of shape (0, 2⁴⁰) holds
+    /// no data and passed every size bound, then made the conversion push
+    /// 2⁴⁰ column pointers (2.2 GB in 4 s) before its shape was checked.
+    #[test]
+    fn an_empty_dense_j_regressor_of_hostile_shape_is_refused_at_once() {
+        let p = Path::new("mini.pkl");
+        let mut v = pickle::from_bytes(&mini_mano_pickle(3, 1, Style::Py3Protocol3), p).unwrap();
+        let Value::Dict(items) = &mut v else { panic!() };
+        for (k, val) in items.iter_mut() {
+            if k.as_str() == Some("J_regressor") {
+                *val = Value::Array(NdArray::new(vec![0, 1 << 40], crate::formats::array::ArrayData::F64(Vec::new())).unwrap());
+            }
+        }
+        let e = from_value(&v, p, HandSide::Right).unwrap_err().to_string();
+        assert!(e.contains("J_regressor") && e.contains("expected shape (16, 3), found (0, 1099511627776)"), "{e}");
     }
 
     #[test]

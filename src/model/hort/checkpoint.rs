@@ -249,6 +249,7 @@ fn is_buffer(k: &str) -> bool {
 /// state dict). `module.` is removed wherever it occurs, as `load_hort` does.
 fn read_torch(path: &Path) -> Result<HashMap<String, Tensor>, String> {
     use candle_core::pickle::read_pth_tensor_info;
+    check_zip_sizes(path)?;
     let infos = match read_pth_tensor_info(path, false, Some("network")) {
         Ok(v) if !v.is_empty() => v,
         _ => read_pth_tensor_info(path, false, None).map_err(|e| format!("reading the pickled state dict: {e}"))?,
@@ -265,15 +266,56 @@ fn read_torch(path: &Path) -> Result<HashMap<String, Tensor>, String> {
             return Err(format!("tensor `{}` is not contiguous (stride {:?}): re-save it contiguous", info.name, layout.stride()));
         }
         let mut entry = zip.by_name(&info.path).map_err(|e| format!("tensor `{}`: storage `{}`: {e}", info.name, info.path))?;
-        let nbytes = layout.shape().elem_count() * info.dtype.size_in_bytes();
+        // The shape comes from the pickle: nothing is allocated for it until
+        // it fits the storage entry (whose size check_zip_sizes bounded).
+        let nbytes = layout.dims().iter().try_fold(info.dtype.size_in_bytes(), |a, &d| a.checked_mul(d));
         let start = layout.start_offset();
-        let mut buf = vec![0u8; start + nbytes];
+        let Some(total) = nbytes.and_then(|n| n.checked_add(start)).filter(|&t| t as u64 <= entry.size()) else {
+            return Err(format!(
+                "tensor `{}`: shape {:?} (offset {start}) does not fit its storage `{}` of {} bytes",
+                info.name,
+                layout.dims(),
+                info.path,
+                entry.size()
+            ));
+        };
+        let mut buf = vec![0u8; total];
         entry.read_exact(&mut buf).map_err(|e| format!("tensor `{}`: storage `{}` shorter than its shape {:?}: {e}", info.name, info.path, layout.dims()))?;
         let t = Tensor::from_raw_buffer(&buf[start..], info.dtype, layout.dims(), &Device::Cpu).map_err(|e| e.to_string())?;
         out.insert(info.name.replace("module.", ""), t);
     }
     Ok(out)
 }
+
+/// Bounds what a `.pth.tar` zip can make the reader inflate (a zip bomb):
+/// every entry's declared size at most [`MAX_INFLATE_RATIO`] × its
+/// compressed size + 16 MiB, and all of them together at most that ratio ×
+/// the file's size + 16 MiB. Checkpoints are stored, not deflated, so real
+/// files are far inside the bound.
+fn check_zip_sizes(path: &Path) -> Result<(), String> {
+    let file = std::fs::File::open(path).map_err(|e| e.to_string())?;
+    let file_len = file.metadata().map_err(|e| e.to_string())?.len();
+    let mut zip = zip::ZipArchive::new(std::io::BufReader::new(file)).map_err(|e| format!("zip container: {e}"))?;
+    let slack = 16 << 20;
+    let mut total: u64 = 0;
+    for i in 0..zip.len() {
+        let e = zip.by_index_raw(i).map_err(|e| format!("zip container: entry {i}: {e}"))?;
+        if e.size() > e.compressed_size().saturating_mul(MAX_INFLATE_RATIO).saturating_add(slack) {
+            return Err(format!("zip entry `{}` inflates {} bytes to {} (more than {MAX_INFLATE_RATIO}×): refused as a zip bomb", e.name().unwrap_or_default(), e.compressed_size(), e.size()));
+        }
+        total = total.saturating_add(e.size());
+    }
+    if total > file_len.saturating_mul(MAX_INFLATE_RATIO).saturating_add(slack) {
+        return Err(format!("the zip entries inflate to {total} bytes from a {file_len}-byte file: refused as a zip bomb"));
+    }
+    Ok(())
+}
+
+/// The largest inflation ratio a checkpoint's zip entries may claim:
+/// `torch.save` stores its entries (ratio 1), and float weights deflate by
+/// a few per cent at best, so a ratio near deflate's maximum (about 1032)
+/// is a zip bomb, not a checkpoint.
+pub const MAX_INFLATE_RATIO: u64 = 100;
 
 /// Reads a safetensors file tensor by tensor (header, then each tensor's
 /// bytes in offset order), so that the peak memory is the tensors plus one
@@ -313,8 +355,8 @@ fn read_safetensors(path: &Path) -> Result<HashMap<String, Tensor>, String> {
             .collect::<Result<_, _>>()?;
         let off = info.get("data_offsets").and_then(|v| v.as_array()).filter(|a| a.len() == 2).ok_or_else(|| format!("tensor `{name}`: no data_offsets"))?;
         let (b, e) = (off[0].as_u64().unwrap_or(u64::MAX), off[1].as_u64().unwrap_or(u64::MAX));
-        let want = shape.iter().product::<usize>() * dtype.size_in_bytes();
-        if e < b || (e - b) as usize != want || 8 + n + e > file_len {
+        let want = shape.iter().try_fold(dtype.size_in_bytes(), |a, &d| a.checked_mul(d)).map(|w| w as u64);
+        if e < b || Some(e - b) != want || 8 + n + e > file_len {
             return Err(format!("tensor `{name}`: data_offsets [{b}, {e}] do not fit its shape {shape:?} or the file"));
         }
         entries.push((b, name.clone(), dtype, shape));
@@ -323,6 +365,7 @@ fn read_safetensors(path: &Path) -> Result<HashMap<String, Tensor>, String> {
     let mut out = HashMap::with_capacity(entries.len());
     let mut buf = Vec::new();
     for (b, name, dtype, shape) in entries {
+        // The offsets were checked against the shape and the file above.
         buf.resize(shape.iter().product::<usize>() * dtype.size_in_bytes(), 0);
         f.seek(SeekFrom::Start(8 + n + b)).map_err(|e| e.to_string())?;
         f.read_exact(&mut buf).map_err(|e| format!("tensor `{name}`: {e}"))?;
