@@ -142,7 +142,7 @@ pub fn merge(a: MergeArgs) -> Result<i32> {
     }
     let report = merge_reports(&a.shard_dirs)?;
     let mode = if a.force { WriteMode::Force } else { WriteMode::Fresh };
-    run_dir::plan(&a.out, &report.manifest, mode)?.apply()?;
+    let (_lock, _) = run_dir::plan(&a.out, &report.manifest, mode)?.lock_and_apply()?;
     write_run_dir(&a.out, &report)?;
     let table = crate::report::markdown::MarkdownTable.render(&[&report])?;
     print!("{}", String::from_utf8_lossy(&table));

@@ -56,7 +56,7 @@ pub fn rescore(a: RescoreArgs) -> Result<i32> {
     };
     let out = a.out.unwrap_or_else(|| a.run_dir.join("rescore"));
     let mode = if a.force { WriteMode::Force } else { WriteMode::Fresh };
-    run_dir::plan(&out, &report.manifest, mode)?.apply()?;
+    let (_lock, _) = run_dir::plan(&out, &report.manifest, mode)?.lock_and_apply()?;
     write_run_dir(&out, &report)?;
     let table = crate::report::markdown::MarkdownTable.render(&[&report])?;
     print!("{}", String::from_utf8_lossy(&table));

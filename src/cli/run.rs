@@ -535,6 +535,16 @@ pub(crate) fn eval_config(p: &ProtocolArgs, o: &OutputArgs, data: &SplitArgs, co
     }
 }
 
+/// Refuses an unwritable GT sample cache up front (one clear error, not a
+/// warning per sample); `--no-gt-cache` or `--cache-dir` are the ways out.
+pub(crate) fn check_cache(cfg: &EvalConfig) -> Result<()> {
+    if let Some(dir) = &cfg.gt_cache {
+        crate::error::ensure_writable_dir(dir)
+            .map_err(|e| Error::Config(format!("the GT sample cache cannot be written ({e}); pass --cache-dir DIR or --no-gt-cache")))?;
+    }
+    Ok(())
+}
+
 /// Checks the protocol options that clap cannot (`--seed`, `--fscore-mm`);
 /// returns the F-score thresholds (µm).
 pub(crate) fn check_protocol(p: &ProtocolArgs) -> Result<Vec<u32>> {
@@ -677,6 +687,7 @@ pub fn execute(a: &RunArgs) -> Result<RunOutcome> {
     let split_ids: BTreeSet<&str> = full_ids.iter().map(String::as_str).collect();
     apply_limit(&mut dataset, a.output.limit);
     let cfg = eval_config(&a.protocol, &a.output, &a.data, contact);
+    check_cache(&cfg)?;
     let dinfo = dataset_info(&dataset, generator);
     let shard = a.shard.map(|s| {
         // Records are sorted by id: position p goes to shard p mod N.
@@ -727,8 +738,11 @@ pub fn execute(a: &RunArgs) -> Result<RunOutcome> {
     };
     let mut jobs = Vec::new();
     let mut appenders = Vec::new();
+    // Held until every file of the run is written.
+    let mut locks = Vec::new();
     for (p, plan) in preds.iter().zip(&plans) {
-        let done = plan.apply()?;
+        let (lock, done) = plan.lock_and_apply()?;
+        locks.push(lock);
         if !a.output.quiet && plan.mode == WriteMode::Resume {
             eprintln!("{}: resuming with {} scored samples", plan.manifest.method.name, done.len());
         }
@@ -801,6 +815,7 @@ pub fn execute(a: &RunArgs) -> Result<RunOutcome> {
     let table = String::from_utf8(MarkdownTable.render(&refs)?).expect("tables are UTF-8");
     crate::error::write_file_atomic(&base.join("table.md"), table.as_bytes())?;
     crate::error::write_file_atomic(&base.join("table.tex"), &LatexTable.render(&refs)?)?;
+    drop(locks);
     Ok(RunOutcome { reports, dirs, table })
 }
 

@@ -155,6 +155,7 @@ pub fn execute(a: &SweepArgs) -> Result<SweepOutcome> {
     super::run::apply_limit(&mut dataset, a.output.limit);
     let model = hand_model(&a.data, &dataset)?;
     let cfg = super::run::eval_config(&a.protocol, &a.output, &a.data, contact);
+    super::run::check_cache(&cfg)?;
     let dinfo = super::run::dataset_info(&dataset, generator);
     let base = a.output.out.join(format!("{}-{}-sweep", dataset.name, dataset.split));
     let specs: Vec<NoiseSpec> =
@@ -205,8 +206,11 @@ pub fn execute(a: &SweepArgs) -> Result<SweepOutcome> {
     let mut manifests = Vec::new();
     let mut appenders = Vec::new();
     let mut done_count = 0usize;
+    // Held until every file of the sweep is written.
+    let mut locks = Vec::new();
     for (k, plan) in plans.iter().enumerate() {
-        let done = plan.apply()?;
+        let (lock, done) = plan.lock_and_apply()?;
+        locks.push(lock);
         done_count += done.len();
         let clouds_dir = a.output.save_clouds.then(|| plan.dir.join("clouds"));
         if let Some(c) = &clouds_dir {
@@ -326,6 +330,7 @@ pub fn execute(a: &SweepArgs) -> Result<SweepOutcome> {
         }
         crate::error::write_file_atomic(&base.join(e.file_name()), &bytes)?;
     }
+    drop(locks);
     Ok(SweepOutcome { sweep, dir: base, table, computed: computed.into_inner() })
 }
 

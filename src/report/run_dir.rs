@@ -14,6 +14,11 @@
 //! - **Force** (`--force`): the earlier results are removed (only the files
 //!   and folders a run writes; anything else in the folder stays).
 //!
+//! While a run writes a folder it holds the folder's lock ([`Lock`], the
+//! file `.hortbench.lock` with its process id): a second run into the same
+//! folder is refused while that process lives; a lock left by a process
+//! that died (a kill) is taken over, with a note.
+//!
 //! A readied folder holds this run's `run.toml` (written first, so an
 //! interrupted run says what it was) and its kept samples, and none of the
 //! report files: `summary.json`, the mark of a finished run, is written
@@ -102,10 +107,85 @@ fn configuration(m: &Manifest) -> serde_json::Value {
     serde_json::json!({ "eval": m.eval, "method": m.method, "dataset": m.dataset, "fscore_thresholds_mm": m.fscore_thresholds_mm, "shard": m.shard })
 }
 
+/// The lock file of a run folder.
+pub const LOCK_FILE: &str = ".hortbench.lock";
+
+/// The lock of a run folder, held while a process writes it; removed when
+/// dropped (a killed process leaves it, and the next run takes it over).
+#[derive(Debug)]
+pub struct Lock {
+    path: PathBuf,
+}
+
+/// The process holding `dir`'s lock, when one that still runs does.
+pub fn lock_holder(dir: &Path) -> Option<u32> {
+    let text = std::fs::read_to_string(dir.join(LOCK_FILE)).ok()?;
+    let pid: u32 = text.trim().parse().ok()?;
+    (pid != std::process::id() && process_alive(pid)).then_some(pid)
+}
+
+#[cfg(unix)]
+fn process_alive(pid: u32) -> bool {
+    // Signal 0 checks existence only; EPERM means it exists under another user.
+    let Ok(pid) = libc::pid_t::try_from(pid) else { return false };
+    // SAFETY: kill with signal 0 sends nothing.
+    unsafe { libc::kill(pid, 0) == 0 || *libc::__errno_location() == libc::EPERM }
+}
+
+#[cfg(not(unix))]
+fn process_alive(_pid: u32) -> bool {
+    true
+}
+
+fn busy(dir: &Path, pid: u32) -> Error {
+    Error::Config(format!(
+        "{} is being written by process {pid} (lock file {}); wait for it to finish, or remove the lock file if that process is gone",
+        dir.display(),
+        dir.join(LOCK_FILE).display()
+    ))
+}
+
+impl Lock {
+    /// Takes the lock of `dir` (creating the folder): refused while a live
+    /// process holds it; a dead process's lock is taken over with a note.
+    pub fn acquire(dir: &Path) -> Result<Lock> {
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+        let path = dir.join(LOCK_FILE);
+        for _ in 0..2 {
+            match std::fs::OpenOptions::new().write(true).create_new(true).open(&path) {
+                Ok(mut f) => {
+                    use std::io::Write;
+                    f.write_all(format!("{}\n", std::process::id()).as_bytes()).map_err(|e| Error::io(&path, e))?;
+                    return Ok(Lock { path });
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    if let Some(pid) = lock_holder(dir) {
+                        return Err(busy(dir, pid));
+                    }
+                    let old = std::fs::read_to_string(&path).unwrap_or_default();
+                    eprintln!("note: {}: taking over the lock of process {}, which is no longer running", dir.display(), old.trim());
+                    remove_file(&path)?;
+                }
+                Err(e) => return Err(Error::io(&path, e)),
+            }
+        }
+        Err(Error::Config(format!("{}: could not take the lock {} (another run is taking it)", dir.display(), path.display())))
+    }
+}
+
+impl Drop for Lock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
 /// Checks that `dir` may receive the run of `manifest` in `mode`; writes nothing.
 pub fn plan(dir: &Path, manifest: &Manifest, mode: WriteMode) -> Result<Plan> {
     if dir.exists() && !dir.is_dir() {
         return Err(Error::Config(format!("{} exists and is not a folder: it cannot hold a run", dir.display())));
+    }
+    if let Some(pid) = lock_holder(dir) {
+        return Err(busy(dir, pid));
     }
     let existing = Existing::read(dir)?;
     let hash = &manifest.config_hash;
@@ -150,6 +230,16 @@ pub fn plan(dir: &Path, manifest: &Manifest, mode: WriteMode) -> Result<Plan> {
 }
 
 impl Plan {
+    /// Takes the folder's lock, checks the folder again (another run may
+    /// have written it since [`plan`]) and readies it ([`Plan::apply`]).
+    /// The lock is held until the returned [`Lock`] is dropped.
+    pub fn lock_and_apply(&self) -> Result<(Lock, BTreeMap<String, SampleResult>)> {
+        let lock = Lock::acquire(&self.dir)?;
+        let now = plan(&self.dir, &self.manifest, self.mode)?;
+        let kept = now.apply()?;
+        Ok((lock, kept))
+    }
+
     /// Readies the folder: removes what the mode replaces and the stale
     /// report files, writes `run.toml`, and returns the kept scored samples
     /// (resume only; failed samples are retried, so they are not kept).
