@@ -36,6 +36,31 @@ pub enum Metric {
     PenetrationDepthCm,
     /// Hand–object intersection volume in cm³, non-contact samples counted as 0.
     IntersectionVolumeCm3,
+    /// Contact ratio Cr as a fraction in [0, 1] (0.98 = 98 %): how the HORT
+    /// paper prints it. Only reported cells use it; `report` shows it in
+    /// the `%` column of [`Metric::ContactRatioPct`] (× 100, exact).
+    ContactRatioFraction,
+    /// Hand joint error E_h in mm: mean over the 21 joints of the distance
+    /// between the hand given to the predictor and the GT hand, absolute
+    /// camera frame ([`hand::joint_error_mm`]; the noisy-hand sweep).
+    EhMm,
+    /// Frames per second of the model: 1 / wall time of one forward.
+    FpsModel,
+    /// Frames per second of the model followed by the alpha-shape meshing
+    /// of its output cloud.
+    FpsMesh,
+    /// Compute of one forward in 10⁹ multiply-adds, each counted as one
+    /// FLOP (the fvcore / thop convention; the HORT paper's "GFLOPs").
+    Gflops1PerMac,
+    /// Compute of one forward in 10⁹ FLOPs, one multiply-add = 2 FLOPs
+    /// (torch.utils.flop_counter; `hortbench model info`).
+    Gflops2PerMac,
+    /// Trainable parameters (a count).
+    Parameters,
+    /// Points the method outputs (a count; no better or worse).
+    OutputPoints,
+    /// Vertices of the mesh the method outputs (a count; no better or worse).
+    MeshVertices,
 }
 
 impl Metric {
@@ -50,6 +75,36 @@ impl Metric {
         v.extend([Metric::ChamferCm2, Metric::ChamferX1000M2, Metric::CenterErrorMm]);
         v
     }
+
+    /// The runtime metrics of `hortbench bench`, in report order.
+    pub const RUNTIME: [Metric; 7] = [
+        Metric::OutputPoints,
+        Metric::MeshVertices,
+        Metric::Gflops1PerMac,
+        Metric::Gflops2PerMac,
+        Metric::Parameters,
+        Metric::FpsModel,
+        Metric::FpsMesh,
+    ];
+
+    /// Every metric id without a parameter (all but the F-scores), in report order.
+    pub const FIXED: [Metric; 15] = [
+        Metric::ChamferCm2,
+        Metric::ChamferX1000M2,
+        Metric::CenterErrorMm,
+        Metric::ContactRatioPct,
+        Metric::PenetrationDepthCm,
+        Metric::IntersectionVolumeCm3,
+        Metric::ContactRatioFraction,
+        Metric::EhMm,
+        Metric::FpsModel,
+        Metric::FpsMesh,
+        Metric::Gflops1PerMac,
+        Metric::Gflops2PerMac,
+        Metric::Parameters,
+        Metric::OutputPoints,
+        Metric::MeshVertices,
+    ];
 
     /// The contact metrics, in report order.
     pub const CONTACT: [Metric; 3] = [Metric::ContactRatioPct, Metric::PenetrationDepthCm, Metric::IntersectionVolumeCm3];
@@ -69,40 +124,83 @@ impl Metric {
             Metric::ContactRatioPct => "contact_ratio_pct".into(),
             Metric::PenetrationDepthCm => "penetration_depth_cm".into(),
             Metric::IntersectionVolumeCm3 => "intersection_volume_cm3".into(),
+            Metric::ContactRatioFraction => "contact_ratio_frac".into(),
+            Metric::EhMm => "e_h_mm".into(),
+            Metric::FpsModel => "fps_model".into(),
+            Metric::FpsMesh => "fps_mesh".into(),
+            Metric::Gflops1PerMac => "gflops_1_per_mac".into(),
+            Metric::Gflops2PerMac => "gflops_2_per_mac".into(),
+            Metric::Parameters => "parameters".into(),
+            Metric::OutputPoints => "output_points".into(),
+            Metric::MeshVertices => "mesh_vertices".into(),
         }
     }
 
     /// The table header, with unit and direction.
     pub fn label(&self) -> String {
-        let arrow = if self.higher_is_better() { "↑" } else { "↓" };
+        let arrow = match (self.is_ranked(), self.higher_is_better()) {
+            (false, _) => "",
+            (true, true) => " ↑",
+            (true, false) => " ↓",
+        };
         match self {
-            Metric::FScore { threshold_um } => format!("FS@{}mm {arrow}", mm(*threshold_um)),
-            Metric::ChamferCm2 => format!("CD [cm²] {arrow}"),
-            Metric::ChamferX1000M2 => format!("CD [10⁻³ m²] {arrow}"),
-            Metric::CenterErrorMm => format!("E_c [mm] {arrow}"),
-            Metric::ContactRatioPct => format!("Cr [%] {arrow}"),
-            Metric::PenetrationDepthCm => format!("Pd [cm] {arrow}"),
-            Metric::IntersectionVolumeCm3 => format!("IV [cm³] {arrow}"),
+            Metric::FScore { threshold_um } => format!("FS@{}mm{arrow}", mm(*threshold_um)),
+            Metric::ChamferCm2 => format!("CD [cm²]{arrow}"),
+            Metric::ChamferX1000M2 => format!("CD [10⁻³ m²]{arrow}"),
+            Metric::CenterErrorMm => format!("E_c [mm]{arrow}"),
+            Metric::ContactRatioPct => format!("Cr [%]{arrow}"),
+            Metric::PenetrationDepthCm => format!("Pd [cm]{arrow}"),
+            Metric::IntersectionVolumeCm3 => format!("IV [cm³]{arrow}"),
+            Metric::ContactRatioFraction => format!("Cr [fraction]{arrow}"),
+            Metric::EhMm => format!("E_h [mm]{arrow}"),
+            Metric::FpsModel => format!("fps [1/s]{arrow}"),
+            Metric::FpsMesh => format!("fps mesh [1/s]{arrow}"),
+            Metric::Gflops1PerMac => format!("GFLOPs [10⁹, 1 per MAC]{arrow}"),
+            Metric::Gflops2PerMac => format!("GFLOPs [10⁹, 2 per MAC]{arrow}"),
+            Metric::Parameters => format!("Params{arrow}"),
+            Metric::OutputPoints => "#points".into(),
+            Metric::MeshVertices => "#verts".into(),
         }
     }
 
     /// The same label for LaTeX.
     pub fn latex_label(&self) -> String {
-        let arrow = if self.higher_is_better() { "$\\uparrow$" } else { "$\\downarrow$" };
+        let arrow = match (self.is_ranked(), self.higher_is_better()) {
+            (false, _) => "",
+            (true, true) => " $\\uparrow$",
+            (true, false) => " $\\downarrow$",
+        };
         match self {
-            Metric::FScore { threshold_um } => format!("FS@{}mm {arrow}", mm(*threshold_um)),
-            Metric::ChamferCm2 => format!("CD [cm$^2$] {arrow}"),
-            Metric::ChamferX1000M2 => format!("CD [$10^{{-3}}$ m$^2$] {arrow}"),
-            Metric::CenterErrorMm => format!("$E_c$ [mm] {arrow}"),
-            Metric::ContactRatioPct => format!("Cr [\\%] {arrow}"),
-            Metric::PenetrationDepthCm => format!("Pd [cm] {arrow}"),
-            Metric::IntersectionVolumeCm3 => format!("IV [cm$^3$] {arrow}"),
+            Metric::FScore { threshold_um } => format!("FS@{}mm{arrow}", mm(*threshold_um)),
+            Metric::ChamferCm2 => format!("CD [cm$^2$]{arrow}"),
+            Metric::ChamferX1000M2 => format!("CD [$10^{{-3}}$ m$^2$]{arrow}"),
+            Metric::CenterErrorMm => format!("$E_c$ [mm]{arrow}"),
+            Metric::ContactRatioPct => format!("Cr [\\%]{arrow}"),
+            Metric::PenetrationDepthCm => format!("Pd [cm]{arrow}"),
+            Metric::IntersectionVolumeCm3 => format!("IV [cm$^3$]{arrow}"),
+            Metric::ContactRatioFraction => format!("Cr [fraction]{arrow}"),
+            Metric::EhMm => format!("$E_h$ [mm]{arrow}"),
+            Metric::FpsModel => format!("fps [1/s]{arrow}"),
+            Metric::FpsMesh => format!("fps mesh [1/s]{arrow}"),
+            Metric::Gflops1PerMac => format!("GFLOPs [$10^9$, 1 per MAC]{arrow}"),
+            Metric::Gflops2PerMac => format!("GFLOPs [$10^9$, 2 per MAC]{arrow}"),
+            Metric::Parameters => format!("Params{arrow}"),
+            Metric::OutputPoints => "\\#points".into(),
+            Metric::MeshVertices => "\\#verts".into(),
         }
     }
 
-    /// Whether larger values are better.
+    /// Whether larger values are better (meaningful for ranked metrics only,
+    /// see [`Metric::is_ranked`]).
     pub fn higher_is_better(&self) -> bool {
-        matches!(self, Metric::FScore { .. } | Metric::ContactRatioPct)
+        matches!(self, Metric::FScore { .. } | Metric::ContactRatioPct | Metric::ContactRatioFraction | Metric::FpsModel | Metric::FpsMesh)
+    }
+
+    /// Whether a value is better or worse than another at all: false for the
+    /// counts that describe an output (#points, #verts), which tables show
+    /// without an arrow and never in bold, and `compare` checks for change.
+    pub fn is_ranked(&self) -> bool {
+        !matches!(self, Metric::OutputPoints | Metric::MeshVertices)
     }
 
     /// The unit of the values.
@@ -115,6 +213,12 @@ impl Metric {
             Metric::ContactRatioPct => "%",
             Metric::PenetrationDepthCm => "cm",
             Metric::IntersectionVolumeCm3 => "cm^3",
+            Metric::ContactRatioFraction => "1",
+            Metric::EhMm => "mm",
+            Metric::FpsModel | Metric::FpsMesh => "1/s",
+            Metric::Gflops1PerMac => "1e9 MAC",
+            Metric::Gflops2PerMac => "1e9 FLOP",
+            Metric::Parameters | Metric::OutputPoints | Metric::MeshVertices => "1",
         }
     }
 
@@ -136,19 +240,30 @@ impl Metric {
             Metric::IntersectionVolumeCm3 => "mean over samples of (number of points of the 5 mm grid over the overlap of the hand and object vertex boxes, padded by 5 mm, \
                  inside both meshes) x 0.125 cm^3 in contact, 0 otherwise; mesh routes only (gSDF eval_contact)"
                 .into(),
+            Metric::ContactRatioFraction => "contact_ratio_pct / 100: the share of samples in contact as a fraction in [0, 1] (how the HORT paper prints Cr)".into(),
+            Metric::EhMm => "mean over the 21 joints of |j_given - j_gt| x 1000 (mm), j_given = the joints of the hand the predictor receives, \
+                 j_gt = the GT joints, absolute camera frame, no alignment; mean over samples"
+                .into(),
+            Metric::FpsModel => "1 / wall time (s) of one model forward (batch 1, input already prepared), per timed repetition; mean over repetitions".into(),
+            Metric::FpsMesh => "1 / wall time (s) of one model forward followed by the alpha-shape meshing of its dense output cloud, \
+                 per timed repetition; mean over repetitions"
+                .into(),
+            Metric::Gflops1PerMac => "multiply-adds of one forward (batch 1) / 1e9, one multiply-add counted as one FLOP (fvcore/thop); \
+                 linears, convolutions, attention products; norms, softmax, activations not counted"
+                .into(),
+            Metric::Gflops2PerMac => "2 x multiply-adds of one forward (batch 1) / 1e9, one multiply-add counted as two FLOPs (torch.utils.flop_counter); \
+                 linears, convolutions, attention products; norms, softmax, activations not counted"
+                .into(),
+            Metric::Parameters => "number of trainable parameters (state-dict tensors without buffers)".into(),
+            Metric::OutputPoints => "number of points of the output cloud".into(),
+            Metric::MeshVertices => "number of vertices of the output mesh".into(),
         }
     }
 
     /// Parses a metric id (`fscore_5mm`, `chamfer_cm2`, …).
     pub fn parse(id: &str) -> Result<Metric> {
-        match id {
-            "chamfer_cm2" => return Ok(Metric::ChamferCm2),
-            "chamfer_x1e3_m2" => return Ok(Metric::ChamferX1000M2),
-            "center_error_mm" => return Ok(Metric::CenterErrorMm),
-            "contact_ratio_pct" => return Ok(Metric::ContactRatioPct),
-            "penetration_depth_cm" => return Ok(Metric::PenetrationDepthCm),
-            "intersection_volume_cm3" => return Ok(Metric::IntersectionVolumeCm3),
-            _ => {}
+        if let Some(m) = Metric::FIXED.iter().find(|m| m.id() == id) {
+            return Ok(*m);
         }
         if let Some(t) = id.strip_prefix("fscore_").and_then(|s| s.strip_suffix("mm")) {
             return Ok(Metric::FScore { threshold_um: parse_threshold_mm(t)? });
@@ -184,9 +299,24 @@ mod tests {
 
     #[test]
     fn ids_round_trip_and_labels_carry_units() {
-        for m in Metric::standard(&[2500, 5000, 10000]).into_iter().chain(Metric::CONTACT) {
+        for m in Metric::standard(&[2500, 5000, 10000]).into_iter().chain(Metric::CONTACT).chain(Metric::FIXED) {
             assert_eq!(Metric::parse(&m.id()).unwrap(), m);
         }
+        let ids: std::collections::BTreeSet<String> = Metric::FIXED.iter().map(|m| m.id()).collect();
+        assert_eq!(ids.len(), Metric::FIXED.len(), "ids are unique");
+        assert_eq!(Metric::EhMm.label(), "E_h [mm] ↓");
+        assert_eq!((Metric::EhMm.id(), Metric::EhMm.unit()), ("e_h_mm".to_string(), "mm"));
+        assert_eq!(Metric::FpsModel.label(), "fps [1/s] ↑");
+        assert_eq!(Metric::FpsMesh.label(), "fps mesh [1/s] ↑");
+        // Both GFLOPs conventions, each named in its label and unit.
+        assert_eq!((Metric::Gflops1PerMac.label(), Metric::Gflops1PerMac.unit()), ("GFLOPs [10⁹, 1 per MAC] ↓".to_string(), "1e9 MAC"));
+        assert_eq!((Metric::Gflops2PerMac.label(), Metric::Gflops2PerMac.unit()), ("GFLOPs [10⁹, 2 per MAC] ↓".to_string(), "1e9 FLOP"));
+        assert!(Metric::Gflops1PerMac.definition().contains("one multiply-add counted as one FLOP"));
+        assert!(Metric::Gflops2PerMac.definition().contains("one multiply-add counted as two FLOPs"));
+        assert_eq!(Metric::ContactRatioFraction.label(), "Cr [fraction] ↑");
+        // Counts have no direction: no arrow.
+        assert_eq!((Metric::OutputPoints.label(), Metric::MeshVertices.latex_label()), ("#points".to_string(), "\\#verts".to_string()));
+        assert!(!Metric::OutputPoints.is_ranked() && Metric::Parameters.is_ranked() && !Metric::Parameters.higher_is_better());
         assert_eq!(Metric::ContactRatioPct.label(), "Cr [%] ↑");
         assert_eq!(Metric::IntersectionVolumeCm3.latex_label(), "IV [cm$^3$] $\\downarrow$");
         assert_eq!(Metric::FS5.id(), "fscore_5mm");

@@ -25,8 +25,9 @@ pub fn value(metric: Metric, d: &DistanceSummary, center_error_mm: Option<f64>) 
         Metric::ChamferCm2 => Some(chamfer_m2(d) * 1e4),
         Metric::ChamferX1000M2 => Some(chamfer_m2(d) * 1e3),
         Metric::CenterErrorMm => center_error_mm,
-        // Contact metrics come from the contact result (see `contact::value`).
-        Metric::ContactRatioPct | Metric::PenetrationDepthCm | Metric::IntersectionVolumeCm3 => None,
+        // Contact metrics come from the contact result (see `contact::value`),
+        // E_h from the sweep, the runtime figures from `bench`.
+        _ => None,
     }
 }
 

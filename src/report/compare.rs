@@ -12,13 +12,16 @@ use std::collections::BTreeMap;
 
 /// The short names `--tol` accepts besides metric ids (and `fs<mm>` for any
 /// F-score threshold, e.g. `fs2.5`).
-pub const ALIASES: [(&str, &str); 6] = [
+pub const ALIASES: [(&str, &str); 9] = [
     ("cd", "chamfer_cm2"),
     ("cd1e3", "chamfer_x1e3_m2"),
     ("ce", "center_error_mm"),
     ("cr", "contact_ratio_pct"),
     ("pd", "penetration_depth_cm"),
     ("iv", "intersection_volume_cm3"),
+    ("eh", "e_h_mm"),
+    ("fps", "fps_model"),
+    ("fpsmesh", "fps_mesh"),
 ];
 
 /// Resolves a `--tol` key: an alias, `fs<mm>` or a metric id.
@@ -81,6 +84,9 @@ pub enum Verdict {
     Regression,
     /// The baseline has no value; the new run has one.
     New,
+    /// A count without a direction (#points, #verts) changed by more than
+    /// the tolerance: a mismatch, counted as a regression.
+    Changed,
 }
 
 impl Verdict {
@@ -91,6 +97,7 @@ impl Verdict {
             Verdict::Better => "better",
             Verdict::Regression => "REGRESSION",
             Verdict::New => "new value",
+            Verdict::Changed => "CHANGED",
         }
     }
 }
@@ -111,6 +118,16 @@ pub fn verdict(higher_is_better: bool, base: Option<f64>, new: Option<f64>, tol:
         (Some(_), None) => Verdict::Regression,
         (None, Some(_)) => Verdict::New,
         (None, None) => Verdict::Within,
+    }
+}
+
+/// The verdict on a change of `m`: by its direction ([`verdict`]), or for a
+/// metric without one ([`Metric::is_ranked`]) any change beyond the
+/// tolerance is [`Verdict::Changed`].
+pub fn verdict_of(m: Metric, base: Option<f64>, new: Option<f64>, tol: f64) -> Verdict {
+    match (m.is_ranked(), base, new) {
+        (false, Some(b), Some(n)) if (n - b).abs() > tol => Verdict::Changed,
+        _ => verdict(m.higher_is_better(), base, new, tol),
     }
 }
 
@@ -150,7 +167,7 @@ pub struct RunDiff {
 impl RunDiff {
     /// Whether any metric regressed or fewer samples were scored.
     pub fn regressed(&self) -> bool {
-        self.new_scored.0 < self.base_scored.0 || self.metrics.iter().any(|m| m.verdict == Verdict::Regression)
+        self.new_scored.0 < self.base_scored.0 || self.metrics.iter().any(|m| matches!(m.verdict, Verdict::Regression | Verdict::Changed))
     }
 }
 
@@ -220,13 +237,13 @@ pub fn compare_run(new: &StoredRun, base: &StoredRun, tol: &Tolerances, per_samp
                 let Some(bv) = brow.values.get(&m).copied().flatten() else { continue };
                 compared += 1;
                 let nv = ns.get(id).and_then(|r| r.values.get(&m).copied().flatten());
-                if verdict(m.higher_is_better(), Some(bv), nv, t) == Verdict::Regression {
+                if matches!(verdict_of(m, Some(bv), nv, t), Verdict::Regression | Verdict::Changed) {
                     worse += 1;
                 }
             }
             (worse, compared)
         });
-        metrics.push(MetricDiff { metric: m, base: b, new: n, tol: t, verdict: verdict(m.higher_is_better(), b, n, t), worse_samples });
+        metrics.push(MetricDiff { metric: m, base: b, new: n, tol: t, verdict: verdict_of(m, b, n, t), worse_samples });
     }
     Ok(RunDiff {
         key: new.key(),
@@ -333,6 +350,15 @@ mod tests {
         assert_eq!(verdict(false, Some(1.0), Some(1.0), 0.0), Verdict::Within);
         assert_eq!(verdict(false, Some(1.0), None, 0.05), Verdict::Regression);
         assert_eq!(verdict(false, None, Some(1.0), 0.05), Verdict::New);
+        // E_h: lower is better; fps: higher is better.
+        assert_eq!(verdict_of(Metric::EhMm, Some(7.67), Some(8.0), 0.1), Verdict::Regression);
+        assert_eq!(verdict_of(Metric::EhMm, Some(7.67), Some(7.0), 0.1), Verdict::Better);
+        assert_eq!(verdict_of(Metric::FpsModel, Some(0.30), Some(0.25), 0.01), Verdict::Regression);
+        assert_eq!(verdict_of(Metric::FpsMesh, Some(0.30), Some(0.35), 0.01), Verdict::Better);
+        // A count has no direction: a change either way is a mismatch.
+        assert_eq!(verdict_of(Metric::OutputPoints, Some(16384.0), Some(16385.0), 0.0), Verdict::Changed);
+        assert_eq!(verdict_of(Metric::MeshVertices, Some(900.0), Some(800.0), 0.0), Verdict::Changed);
+        assert_eq!(verdict_of(Metric::MeshVertices, Some(900.0), Some(900.0), 0.0), Verdict::Within);
     }
 
     #[test]
@@ -347,5 +373,9 @@ mod tests {
         assert!(Tolerances::parse(&["fs5=-1".into()]).is_err());
         assert!(Tolerances::parse(&["fs5".into()]).is_err());
         assert_eq!(resolve_alias("fscore_10mm").unwrap(), Metric::FS10);
+        assert_eq!(resolve_alias("eh").unwrap(), Metric::EhMm);
+        assert_eq!(resolve_alias("fps").unwrap(), Metric::FpsModel);
+        assert_eq!(resolve_alias("fpsmesh").unwrap(), Metric::FpsMesh);
+        assert_eq!(resolve_alias("gflops_2_per_mac").unwrap(), Metric::Gflops2PerMac);
     }
 }

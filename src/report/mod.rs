@@ -206,6 +206,13 @@ pub fn format_value(metric: Metric, v: f64) -> String {
         Metric::ContactRatioPct => 1,
         Metric::PenetrationDepthCm => 2,
         Metric::IntersectionVolumeCm3 => 2,
+        Metric::ContactRatioFraction => 3,
+        Metric::EhMm => 2,
+        Metric::FpsModel | Metric::FpsMesh => 3,
+        Metric::Gflops1PerMac | Metric::Gflops2PerMac => 1,
+        // Millions with an explicit suffix, as the paper prints parameters.
+        Metric::Parameters => return format!("{:.1}M", v / 1e6),
+        Metric::OutputPoints | Metric::MeshVertices => 0,
     };
     format!("{v:.decimals$}")
 }
