@@ -164,7 +164,7 @@ fn committed_reported_rows_are_valid() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("reports").join("paper");
     let rows = hortbench::report::paper::read_dir(&dir).unwrap();
     for r in &rows {
-        assert!(!r.table.is_empty() && r.value.is_finite());
+        assert!(!r.table.is_empty() && r.value.is_none_or(f64::is_finite));
     }
     assert!(read(&dir.join("hort_iccv2025.csv")).starts_with(&hortbench::report::paper::COLUMNS.join(",")));
 }

@@ -1,8 +1,12 @@
 //! `hortbench report`: one table from finished runs (their `summary.json`)
 //! and, with `--paper TABLE`, the rows the paper reports for that table
-//! (`reports/paper/*.csv`), in Markdown or booktabs LaTeX, on stdout.
+//! (`reports/paper/*.csv`), in the paper's layout for its eight tables
+//! ([`crate::report::paper::LAYOUTS`]), in Markdown or booktabs LaTeX, on
+//! stdout. With `--paper hand-noise`, sweep folders (`hortbench sweep`)
+//! give the measured rows.
 
 use crate::report::{paper, runs};
+use crate::sweep::report::{is_sweep_dir, read_sweep};
 use crate::{Error, Result};
 use clap::{Args, ValueEnum};
 use std::path::PathBuf;
@@ -11,12 +15,19 @@ use std::path::PathBuf;
 #[derive(Args, Debug)]
 pub struct ReportArgs {
     /// Run folders (`<out>/<dataset>-<split>/<method>/`), folders of run
-    /// folders (`<out>/<dataset>-<split>/`) or saved baselines.
+    /// folders (`<out>/<dataset>-<split>/`), saved baselines, or (with
+    /// `--paper hand-noise`) sweep folders.
     pub run_dirs: Vec<PathBuf>,
-    /// Combine with the reported rows of this table of the paper (e.g.
-    /// `tab2-dexycb`; the tables are listed in reports/paper/README.md).
+    /// Combine with the reported rows of this table of the paper: obman,
+    /// ho3d-dexycb, mow, runtime, ablation-encoder, ablation-decoder,
+    /// mesh-dexycb, hand-noise (reports/paper/README.md).
     #[arg(long)]
     pub paper: Option<String>,
+    /// With --paper: the column group the measured rows fill, where the
+    /// table has several (obman: pred-hand, gt-hand; ho3d-dexycb: ho3d,
+    /// dexycb; mow: ft-obman, multi). Default: the group of the runs' dataset.
+    #[arg(long)]
+    pub group: Option<String>,
     /// Folder of the reported-rows files.
     #[arg(long, default_value = "reports/paper")]
     pub paper_dir: PathBuf,
@@ -43,14 +54,20 @@ pub fn build(a: &ReportArgs) -> Result<String> {
         return Err(Error::Config("give run folders, --paper TABLE, or both".into()));
     }
     let mut measured = Vec::new();
+    let mut sweeps = Vec::new();
     for d in &a.run_dirs {
-        measured.extend(runs::find(d)?);
+        if is_sweep_dir(d) {
+            sweeps.push(read_sweep(d)?);
+        } else {
+            measured.extend(runs::find(d)?);
+        }
     }
     let reported = match &a.paper {
         Some(_) => paper::read_dir(&a.paper_dir)?,
         None => Vec::new(),
     };
-    let table = paper::build(&measured, &reported, a.paper.as_deref(), &a.paper_dir)?;
+    let req = paper::Request { table: a.paper.as_deref(), group: a.group.as_deref(), paper_dir: &a.paper_dir };
+    let table = paper::build(&measured, &sweeps, &reported, req)?;
     Ok(match a.format {
         Format::Md => table.markdown(),
         Format::Tex => table.latex(),

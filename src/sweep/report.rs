@@ -15,6 +15,9 @@
 //!   one polyline per method (points: the σ values, means over seeds).
 //! - `sweep.toml`: the sweep's configuration.
 //!
+//! [`read_sweep`] reads `sweep.csv` back (per method and σ, the means over
+//! seeds) for `hortbench report --paper hand-noise SWEEP_DIR`.
+//!
 //! Each (σ, seed, method) cell also has a complete run folder under
 //! `cells/` (see [`crate::report::write_run_dir`]), which `--resume` and
 //! `hortbench rescore` read.
@@ -360,7 +363,7 @@ impl SweepExporter for SweepMarkdown {
             m.noise.hand_model,
             seeds.join(", "),
         );
-        let mut header = vec!["Method".to_string(), "σ [rad]".into(), "E_h [mm] ↓".into()];
+        let mut header = vec!["Method".to_string(), "σ [rad]".into(), Metric::EhMm.label()];
         header.extend(metrics.iter().map(|k| k.label()));
         let contact = contact_metrics(sw);
         if contact.is_empty() {
@@ -524,4 +527,136 @@ impl SweepExporter for SweepToml {
 /// Whether any cell has a sample that was not scored.
 pub fn has_failures(sw: &Sweep) -> bool {
     sw.cells.iter().any(|c| c.report.results.iter().any(|r| r.status != Status::Ok))
+}
+
+/// A finished sweep folder read back (`sweep.csv`) for `hortbench report
+/// --paper hand-noise`: per (method, σ), the means over seeds, as in
+/// `sweep.md`.
+#[derive(Clone, Debug)]
+pub struct StoredSweep {
+    /// The folder.
+    pub dir: std::path::PathBuf,
+    /// Dataset name.
+    pub dataset: String,
+    /// Split name.
+    pub split: String,
+    /// The noise id ([`super::NOISE_ID`]).
+    pub noise: String,
+    /// What σ is the standard deviation of (`component`, `joint-rms`).
+    pub unit: String,
+    /// Whether the global rotation was perturbed.
+    pub global_rotation: bool,
+    /// The hand model.
+    pub hand_model: String,
+    /// The sweep seeds, ascending.
+    pub seeds: Vec<u64>,
+    /// Per method (in file order), per σ (ascending).
+    pub rows: Vec<StoredSweepRow>,
+}
+
+/// One (method, σ) row of a stored sweep: means over seeds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StoredSweepRow {
+    /// Method.
+    pub method: String,
+    /// σ (radians), as written in `sweep.csv`.
+    pub sigma: String,
+    /// Per metric (E_h as [`Metric::EhMm`] included): mean over seeds of the
+    /// cell means (NaN when a seed's cell has no value).
+    pub metrics: BTreeMap<Metric, f64>,
+    /// Scored samples, summed over seeds.
+    pub scored: usize,
+    /// Samples, summed over seeds.
+    pub samples: usize,
+}
+
+/// Whether `dir` is a sweep folder (`sweep.csv` and `sweep.toml`).
+pub fn is_sweep_dir(dir: &std::path::Path) -> bool {
+    dir.join("sweep.csv").is_file() && dir.join("sweep.toml").is_file()
+}
+
+/// Reads a sweep folder's `sweep.csv`. Every error names the file, line and column.
+pub fn read_sweep(dir: &std::path::Path) -> Result<StoredSweep> {
+    let path = dir.join("sweep.csv");
+    let bytes = crate::error::read_file(&path)?;
+    let text = String::from_utf8(bytes).map_err(|_| Error::format(&path, "not UTF-8"))?;
+    let records = crate::formats::csv_records::parse(&text).map_err(|m| Error::format(&path, m))?;
+    let Some((header, body)) = records.split_first() else {
+        return Err(Error::format(&path, "empty file (no header)"));
+    };
+    let col = |name: &str| header.fields.iter().position(|h| h == name).ok_or_else(|| Error::field(&path, name, "column missing (not a hortbench sweep.csv)"));
+    let [dataset, split, method, sigma, seed, noise, global, unit, hand_model, scored, samples, e_h] =
+        ["dataset", "split", "method", "sigma_rad", "seed", "noise", "noise_global", "noise_unit", "hand_model", "scored", "samples", "e_h_mm"].map(col);
+    let (dataset, split, method, sigma, seed, noise, global, unit, hand_model, scored, samples, e_h) =
+        (dataset?, split?, method?, sigma?, seed?, noise?, global?, unit?, hand_model?, scored?, samples?, e_h?);
+    let mut metric_cols: Vec<(usize, Metric)> = vec![(e_h, Metric::EhMm)];
+    metric_cols.extend(header.fields.iter().enumerate().filter_map(|(i, h)| Metric::parse(h).ok().filter(|m| *m != Metric::EhMm).map(|m| (i, m))));
+    if body.is_empty() {
+        return Err(Error::format(&path, "no rows"));
+    }
+    // (method, σ) → per seed: metric values, scored, samples.
+    type Cells = Vec<(BTreeMap<Metric, f64>, usize, usize)>;
+    let mut groups: Vec<((String, String), Cells)> = Vec::new();
+    let mut seeds = std::collections::BTreeSet::new();
+    let first = &body[0].fields;
+    for r in body {
+        let f = &r.fields;
+        if f.len() != header.fields.len() {
+            return Err(Error::format(&path, format!("line {}: {} fields, the header has {}", r.line, f.len(), header.fields.len())));
+        }
+        for (i, name) in [(dataset, "dataset"), (split, "split"), (noise, "noise"), (global, "noise_global"), (unit, "noise_unit"), (hand_model, "hand_model")] {
+            if f[i] != first[i] {
+                return Err(Error::field(&path, format!("line {}, {name}", r.line), format!("`{}`, but the first row has `{}`: one sweep per file", f[i], first[i])));
+            }
+        }
+        let field = |name: &str, msg: String| Error::field(&path, format!("line {}, {name}", r.line), msg);
+        let count = |i: usize, name: &str| f[i].parse::<usize>().map_err(|_| field(name, format!("`{}` is not a count", f[i])));
+        seeds.insert(f[seed].parse::<u64>().map_err(|_| field("seed", format!("`{}` is not a seed", f[seed])))?);
+        f[sigma].parse::<f64>().map_err(|_| field("sigma_rad", format!("`{}` is not a number", f[sigma])))?;
+        let mut values = BTreeMap::new();
+        for &(i, m) in &metric_cols {
+            let cell = f[i].trim();
+            let v = if cell.is_empty() { f64::NAN } else { cell.parse().map_err(|_| field(&m.id(), format!("`{cell}` is not a number")))? };
+            values.insert(m, v);
+        }
+        let key = (f[method].clone(), f[sigma].clone());
+        let cell = (values, count(scored, "scored")?, count(samples, "samples")?);
+        match groups.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, cells)) => cells.push(cell),
+            None => groups.push((key, vec![cell])),
+        }
+    }
+    let mut methods: Vec<String> = Vec::new();
+    for ((m, _), _) in &groups {
+        if !methods.contains(m) {
+            methods.push(m.clone());
+        }
+    }
+    let sigma_of = |s: &str| s.parse::<f64>().unwrap_or(f64::NAN);
+    let mut rows = Vec::new();
+    for m in &methods {
+        let mut mine: Vec<&((String, String), Cells)> = groups.iter().filter(|((gm, _), _)| gm == m).collect();
+        mine.sort_by(|a, b| sigma_of(&a.0.1).total_cmp(&sigma_of(&b.0.1)));
+        for ((method, sigma), cells) in mine {
+            let metrics = metric_cols.iter().map(|&(_, k)| (k, mean(cells.iter().map(|c| c.0[&k])))).collect();
+            rows.push(StoredSweepRow {
+                method: method.clone(),
+                sigma: sigma.clone(),
+                metrics,
+                scored: cells.iter().map(|c| c.1).sum(),
+                samples: cells.iter().map(|c| c.2).sum(),
+            });
+        }
+    }
+    Ok(StoredSweep {
+        dir: dir.to_path_buf(),
+        dataset: first[dataset].clone(),
+        split: first[split].clone(),
+        noise: first[noise].clone(),
+        unit: first[unit].clone(),
+        global_rotation: first[global] == "true",
+        hand_model: first[hand_model].clone(),
+        seeds: seeds.into_iter().collect(),
+        rows,
+    })
 }
