@@ -3,6 +3,7 @@
 //! when a sample failed without `--allow-failures`); errors
 //! (usage, I/O, broken configuration) also exit with 2, in `main.rs`.
 
+pub mod bench;
 pub mod compare;
 pub mod import;
 pub mod inspect;
@@ -59,6 +60,9 @@ pub enum Command {
     Convert(model::ConvertArgs),
     /// The HORT model: parameters, GFLOPs per stage, checkpoint check.
     Model(model::ModelArgs),
+    /// Time the built-in HORT model on this machine (fps, fps with meshing,
+    /// GFLOPs, parameters): a run folder for `report --paper runtime`.
+    Bench(bench::BenchArgs),
     /// PNG pictures of a run's best and worst samples (clouds of
     /// `run --save-clouds`), an HTML index with their scores and SVG
     /// histograms of the per-sample scores, in `<RUN_DIR>/pictures/`.
@@ -94,6 +98,7 @@ pub fn dispatch(cli: Cli) -> crate::Result<i32> {
         Command::Predict(a) => model::predict(a),
         Command::Convert(a) => model::convert(a),
         Command::Model(a) => model::model(a),
+        Command::Bench(a) => bench::bench(a),
         Command::Pictures(a) => pictures::pictures(a),
         Command::Validate(a) => validate::validate(a),
         Command::Import(a) => import::import(a),

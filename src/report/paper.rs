@@ -537,8 +537,10 @@ fn arrows_note() -> Note {
 /// Notes on measured rows: the data they are on, and what a timing run measured.
 fn measured_notes(notes: &mut Vec<Note>, measured: &[StoredRun], measured_data: &BTreeSet<String>, reported_data: &BTreeSet<String>) {
     for r in measured {
-        if let Some(timing) = r.manifest.protocol.get("timing") {
-            notes.push(Note::plain(format!("measured `{}` ({}): {timing}", r.summary.method, r.dir.display())));
+        let p = &r.manifest.protocol;
+        if let Some(timing) = p.get("timing") {
+            let parts: Vec<&str> = ["device", "weights"].iter().filter_map(|k| p.get(*k).map(String::as_str)).chain([timing.as_str()]).collect();
+            notes.push(Note::plain(format!("measured `{}` ({}): {}.", r.summary.method, r.dir.display(), parts.join("; "))));
         }
     }
     if !reported_data.is_empty() && !measured_data.is_empty() && reported_data != measured_data {
@@ -567,7 +569,12 @@ fn measured_only(measured: &[StoredRun]) -> CombinedTable {
 fn measured_row(r: &StoredRun, columns: &[Column], group: Option<&str>, keys: Vec<String>) -> Row {
     let s = &r.summary;
     let cells = columns.iter().map(|c| if group.is_none_or(|g| g == c.group) { run_cell(r, c.metric) } else { None }).collect();
-    Row { method: s.method.clone(), source: Source::Measured, data: format!("{} {}", s.dataset, s.split), keys, cells, scored: Some((s.ok, s.samples)) }
+    // A timing run says in its row where and with what it ran.
+    let data = match r.manifest.method.params.get("row") {
+        Some(what) => format!("{} {} ({what})", s.dataset, s.split),
+        None => format!("{} {}", s.dataset, s.split),
+    };
+    Row { method: s.method.clone(), source: Source::Measured, data, keys, cells, scored: Some((s.ok, s.samples)) }
 }
 
 /// A table without a built-in layout: one row per (method, dataset and
