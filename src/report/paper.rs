@@ -74,11 +74,21 @@ pub fn parse_printed(text: &str) -> std::result::Result<Option<f64>, String> {
     if !plain(int) || !plain(frac) {
         return Err(format!("`{text}` is not a number as printed (a decimal such as 0.98, optionally with k or M, or {NOT_APPLICABLE})"));
     }
-    let v: f64 = shift_decimal(mantissa, shift).parse().map_err(|_| format!("`{text}` is not a number"))?;
+    let v: f64 = expand_suffix(text).parse().map_err(|_| format!("`{text}` is not a number"))?;
     if !v.is_finite() {
         return Err(format!("`{text}` is not finite"));
     }
     Ok(Some(v))
+}
+
+/// A printed number with its `k` / `M` suffix applied by moving the decimal
+/// point (`0.25k` → `250`); other text unchanged.
+pub fn expand_suffix(text: &str) -> String {
+    match (text.strip_suffix('k'), text.strip_suffix('M')) {
+        (Some(m), _) => shift_decimal(m, 3),
+        (_, Some(m)) => shift_decimal(m, 6),
+        _ => text.to_string(),
+    }
 }
 
 /// Reads one reported-rows file. Every error names the file, the line and the field.
@@ -642,7 +652,7 @@ fn build_generic(t: &str, measured: &[StoredRun], sel: &[&ReportedRow], paper_di
 fn reported_cell(r: &ReportedRow, shift: usize) -> Cell {
     match r.value {
         None => Cell { value: None, text: r.text.clone() },
-        Some(v) if shift > 0 => Cell { value: Some(v * 10f64.powi(shift as i32)), text: shift_decimal(&r.text, shift) },
+        Some(v) if shift > 0 => Cell { value: Some(v * 10f64.powi(shift as i32)), text: shift_decimal(&expand_suffix(&r.text), shift) },
         Some(v) => Cell { value: Some(v), text: r.text.clone() },
     }
 }
