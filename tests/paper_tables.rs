@@ -5,8 +5,8 @@
 //! transcribed in `../shared/spec/paper_tables.md`), compared with the
 //! Markdown and LaTeX `report` prints. Every cell of every table is
 //! checked, the DexYCB table included in full; the cell counts per table are
-//! checked against counts made by hand from the paper; when `../shared` is
-//! present, every row below is also found verbatim in the transcription.
+//! checked against counts made by hand from the paper; with `../shared`,
+//! the rows below are checked to be the transcription's, verbatim.
 
 mod common;
 
@@ -284,8 +284,9 @@ fn the_dexycb_table_in_latex() {
     assert!(out.contains("printed in the paper as a fraction (0.98 = 98 \\%), shown in \\% (x 100"), "{out}");
 }
 
-/// The rows above are the transcription's, verbatim (when ../shared is here).
+/// The rows above are the transcription's, verbatim.
 #[test]
+#[cfg_attr(not(hortbench_shared), ignore = "needs ../shared/spec/paper_tables.md (or HORTBENCH_SHARED_DIR)")]
 fn the_rows_above_are_the_transcription() {
     let Some(p) = shared_file("spec/paper_tables.md", "the_rows_above_are_the_transcription") else { return };
     let text = std::fs::read_to_string(p).unwrap();

@@ -157,8 +157,8 @@ fn bad_reported_rows_and_unknown_tables_are_errors() {
     assert_eq!(code, Some(2), "{err}");
 }
 
-/// The committed reported-rows files follow the format (today: the header only,
-/// see reports/paper/README.md for the tables that could not be read).
+/// The committed reported-rows files follow the format (their cells are
+/// checked against the paper in tests/paper_tables.rs).
 #[test]
 fn committed_reported_rows_are_valid() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("reports").join("paper");
