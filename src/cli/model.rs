@@ -200,6 +200,7 @@ pub fn model(a: ModelArgs) -> Result<i32> {
             println!("  heads          {:8.2}", g(f.heads));
             println!("  dense decoder  {:8.2}", g(f.dense_decoder));
             println!("  total          {:8.2}", g(f.total()));
+            println!("the same total counting 1 multiply-add = 1 FLOP (fvcore/thop; the HORT paper's GFLOPs, which include its hand estimator): {:.2}", g(f.total() / 2.0));
             Ok(0)
         }
     }

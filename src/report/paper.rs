@@ -63,11 +63,7 @@ pub fn parse_printed(text: &str) -> std::result::Result<Option<f64>, String> {
     if text == NOT_APPLICABLE {
         return Ok(None);
     }
-    let (mantissa, shift) = match (text.strip_suffix('k'), text.strip_suffix('M')) {
-        (Some(m), _) => (m, 3),
-        (_, Some(m)) => (m, 6),
-        _ => (text, 0),
-    };
+    let mantissa = text.strip_suffix(['k', 'M']).unwrap_or(text);
     let digits = mantissa.strip_prefix(['-', '+']).unwrap_or(mantissa);
     let (int, frac) = digits.split_once('.').unwrap_or((digits, "0"));
     let plain = |s: &str| !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit());
