@@ -338,7 +338,7 @@ fn predict_one_image() {
     let w = dir.path().join("tiny.safetensors");
     Checkpoint::random(&HortConfig::tiny(), 4).unwrap().save_safetensors(&w).unwrap();
     let img = dir.path().join("img.jpg");
-    std::fs::write(&img, tiny_jpeg()).unwrap();
+    std::fs::write(&img, common::fixtures::tiny_jpeg()).unwrap();
     let input = synthetic_input(&HortConfig::tiny());
     let hand = serde_json::json!({ "verts": input.verts, "joints": input.joints });
     let hp = dir.path().join("hand.json");
@@ -349,7 +349,7 @@ fn predict_one_image() {
         std::fs::create_dir_all(&out).unwrap();
         let mut args = vec![
             "predict", "--image", img.to_str().unwrap(), "--hand", hp.to_str().unwrap(), "--weights", w.to_str().unwrap(), "--preset", "tiny",
-            "--bbox", "0,0,16,16", "--intrinsics", "400,400,8,8", "--out", out.to_str().unwrap(),
+            "--detection-box", "0,0,16,16", "--intrinsics", "400,400,8,8", "--out", out.to_str().unwrap(),
         ];
         args.extend_from_slice(extra);
         let o = common::hortbench(&args);
@@ -368,31 +368,54 @@ fn predict_one_image() {
     assert!((m.objtrans[0] + u.objtrans[0]).abs() < 1e-6);
     // A hand file with the wrong vertex count names the file and field.
     std::fs::write(&hp, serde_json::json!({ "verts": [[0.0, 0.0, 1.0]], "joints": input.joints }).to_string()).unwrap();
-    let o = common::hortbench(&["predict", "--image", img.to_str().unwrap(), "--hand", hp.to_str().unwrap(), "--weights", w.to_str().unwrap(), "--preset", "tiny", "--bbox", "0,0,16,16"]);
+    let o = common::hortbench(&["predict", "--image", img.to_str().unwrap(), "--hand", hp.to_str().unwrap(), "--weights", w.to_str().unwrap(), "--preset", "tiny", "--detection-box", "0,0,16,16"]);
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("hand.json") && err.contains("verts") && err.contains("expected 778"), "{err}");
 }
 
-/// A 16×16 baseline JPEG (grey), written by hand: SOI, DQT, SOF0, DHT, SOS
-/// with all-zero DC/AC coefficients, EOI.
-fn tiny_jpeg() -> Vec<u8> {
-    let mut j = vec![0xFF, 0xD8];
-    // DQT: table 0, all ones.
-    j.extend([0xFF, 0xDB, 0x00, 0x43, 0x00]);
-    j.extend([1u8; 64]);
-    // SOF0: 8-bit, 16×16, 1 component (grey), 1×1 sampling, table 0.
-    j.extend([0xFF, 0xC0, 0x00, 0x0B, 0x08, 0x00, 0x10, 0x00, 0x10, 0x01, 0x01, 0x11, 0x00]);
-    // DHT DC table 0: one code of length 1 for category 0.
-    j.extend([0xFF, 0xC4, 0x00, 0x14, 0x00, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0x00]);
-    // DHT AC table 0: one code of length 1 for EOB (0x00).
-    j.extend([0xFF, 0xC4, 0x00, 0x14, 0x10, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0x00]);
-    // SOS: 1 component, tables 0/0, spectral 0..63.
-    j.extend([0xFF, 0xDA, 0x00, 0x08, 0x01, 0x01, 0x00, 0x00, 0x3F, 0x00]);
-    // 4 blocks × (DC code '0' + EOB '0') = 8 zero bits.
-    j.push(0x00);
-    j.extend([0xFF, 0xD9]);
-    j
+/// `hortbench predict` on PNG images (two of HORT's eight demo images are
+/// PNG, 350×350 RGB): RGB and RGBA files of odd sizes, and a PNG whose name
+/// says `.jpg` (the format is told by the signature). Regression (issue 18):
+/// only JPEG used to be read ("JPEG: ..." error on a PNG).
+#[test]
+fn predict_reads_png_images() {
+    let dir = tempfile::tempdir().unwrap();
+    let w = dir.path().join("tiny.safetensors");
+    Checkpoint::random(&HortConfig::tiny(), 4).unwrap().save_safetensors(&w).unwrap();
+    let input = synthetic_input(&HortConfig::tiny());
+    let hp = dir.path().join("hand.json");
+    std::fs::write(&hp, serde_json::json!({ "verts": input.verts, "joints": input.joints }).to_string()).unwrap();
+    for (name, (iw, ih), color) in [("rgb.png", (35, 23), png::ColorType::Rgb), ("rgba.png", (22, 21), png::ColorType::Rgba), ("png_named.jpg", (16, 16), png::ColorType::Rgb)] {
+        let ch = if color == png::ColorType::Rgba { 4 } else { 3 };
+        let pixels: Vec<u8> = (0..iw * ih * ch).map(|i| (i * 37 % 251) as u8).collect();
+        let mut bytes = Vec::new();
+        {
+            let mut enc = png::Encoder::new(&mut bytes, iw as u32, ih as u32);
+            enc.set_color(color);
+            enc.set_depth(png::BitDepth::Eight);
+            enc.write_header().unwrap().write_image_data(&pixels).unwrap();
+        }
+        let img = dir.path().join(name);
+        std::fs::write(&img, &bytes).unwrap();
+        let out = dir.path().join(format!("out-{name}"));
+        std::fs::create_dir_all(&out).unwrap();
+        let o = common::hortbench(&[
+            "predict", "--image", img.to_str().unwrap(), "--hand", hp.to_str().unwrap(), "--weights", w.to_str().unwrap(), "--preset", "tiny",
+            "--detection-box", "2,3,12,10", "--out", out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{name}: {}", String::from_utf8_lossy(&o.stderr));
+        let stem = name.rsplit_once('.').unwrap().0;
+        let p = hortbench::formats::hort_json::parse(common::read(&out.join(format!("{stem}.json"))).as_bytes()).unwrap();
+        assert_eq!(p.pointclouds_up.len(), 2048, "{name}");
+    }
+    // Neither JPEG nor PNG: an error naming the file.
+    let bad = dir.path().join("x.gif");
+    std::fs::write(&bad, b"GIF89a....").unwrap();
+    let o = common::hortbench(&["predict", "--image", bad.to_str().unwrap(), "--hand", hp.to_str().unwrap(), "--weights", w.to_str().unwrap(), "--preset", "tiny", "--detection-box", "0,0,4,4"]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("x.gif") && err.contains("not a JPEG or PNG"), "{err}");
 }
 
 #[test]

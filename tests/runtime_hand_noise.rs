@@ -88,6 +88,12 @@ fn bench_writes_the_runtime_row_and_report_puts_it_under_the_papers() {
     assert_eq!(mean("output_points"), *cfg.stage_points().last().unwrap() as f64);
     let (fps, fps_mesh) = (mean("fps_model"), mean("fps_mesh"));
     assert!(fps > 0.0 && fps_mesh > 0.0 && fps_mesh < fps, "{fps} {fps_mesh}");
+    // An earlier timing run is kept unless --force.
+    let before = read(&dir.join("summary.json"));
+    let (code, _, err) = run(&["bench", "--preset", "tiny", "--reps", "1", "--threads", "1", "--out", s(tmp.path()), "--quiet"]);
+    assert_eq!(code, Some(2));
+    assert!(err.contains("holds an earlier timing run") && err.contains("--force"), "{err}");
+    assert_eq!(read(&dir.join("summary.json")), before);
     let toml = read(&dir.join("run.toml"));
     assert!(toml.contains("random weights (seed 2025") && toml.contains("1 thread(s)") && toml.contains("model only"), "{toml}");
     // per_sample.csv: one row per repetition, fps = 1 / forward time.
@@ -281,7 +287,7 @@ fn measured_rows_fill_the_column_group_of_their_dataset_or_of_group() {
     assert!(err.contains("single column group"), "{err}");
     let (code, _, err) = run(&["report", "--group", "obman", s(&r)]);
     assert_eq!(code, Some(2));
-    assert!(err.contains("needs --paper"), "{err}");
+    assert!(err.contains("--paper"), "{err}");
 }
 
 /// Data of one's own (a table without a built-in layout): a fraction cell

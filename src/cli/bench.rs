@@ -12,10 +12,12 @@
 //! neither changes the work of a forward. The cloud of random weights is not
 //! an object's, though, so the meshing time is that of meshing this cloud.
 //!
-//! It writes a run folder `<out>/bench-<preset>/<method>/` (`summary.json`,
-//! `run.toml`, `per_sample.csv`: one row per repetition) that `report` and
-//! `compare` read like any other; its `run.toml` `[protocol]` says what was
-//! timed, on which CPU, kernel path and thread count, with which weights.
+//! It writes a run folder `<out>/bench-<preset>/<method>/` (`run.toml`,
+//! `per_sample.csv`: one row per repetition, and `summary.json` last) that
+//! `report` and `compare` read like any other; its `run.toml` `[protocol]`
+//! says what was timed, on which CPU, kernel path and thread count, with
+//! which weights. A folder holding an earlier timing run is refused unless
+//! `--force` (checked before the model is built).
 
 use super::model::Preset;
 use crate::geometry::alpha_shape::{DEFAULT_ALPHA_M, alpha_mesh};
@@ -61,10 +63,17 @@ pub struct BenchArgs {
     /// Output folder: the run folder is `<out>/bench-<preset>/<method>/`.
     #[arg(long, default_value = "hortbench-runs")]
     pub out: PathBuf,
+    /// Replace the results of an earlier timing run in the same run folder.
+    #[arg(long)]
+    pub force: bool,
     /// No progress lines on stderr.
     #[arg(long)]
     pub quiet: bool,
 }
+
+/// The files a timing run writes into its run folder, in writing order
+/// (`summary.json`, the mark of a finished run, last).
+pub const FILES: [&str; 3] = ["run.toml", "per_sample.csv", "summary.json"];
 
 /// The fixed synthetic input of a timing run: an image pattern in [-1, 1]
 /// and a ring of 778 "vertices" 0.6 m in front of the camera (the work of
@@ -146,6 +155,16 @@ pub fn execute(a: &BenchArgs) -> Result<BenchOutcome> {
         return Err(Error::Config(format!("--method `{}`: a method name is a non-empty folder name", a.method)));
     }
     let cfg = a.preset.config();
+    // The overwrite rule of run folders: earlier results stay unless --force.
+    let dir = a.out.join(format!("{DATASET}-{}", cfg.name)).join(&a.method);
+    if let Some(f) = FILES.iter().find(|f| dir.join(f).exists()) {
+        if !a.force {
+            return Err(Error::Config(format!(
+                "{} holds an earlier timing run ({f}): give --force to replace it, or another --out or --method",
+                dir.display()
+            )));
+        }
+    }
     let say = |m: String| {
         if !a.quiet {
             eprintln!("{m}");
@@ -273,14 +292,20 @@ pub fn execute(a: &BenchArgs) -> Result<BenchOutcome> {
         extra_predictions: Vec::new(),
         shard: None,
     };
-    let dir = a.out.join(format!("{DATASET}-{}", cfg.name)).join(&a.method);
     std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+    for f in FILES.iter().rev() {
+        match std::fs::remove_file(dir.join(f)) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(Error::io(dir.join(f), e)),
+            _ => {}
+        }
+    }
+    let toml = toml::to_string(&manifest).map_err(|e| Error::Report { path: "run.toml".into(), msg: e.to_string() })?;
     let mut json = serde_json::to_string_pretty(&summary).expect("summaries serialise");
     json.push('\n');
-    crate::error::write_file_atomic(&dir.join("summary.json"), json.as_bytes())?;
-    let toml = toml::to_string(&manifest).map_err(|e| Error::Report { path: "run.toml".into(), msg: e.to_string() })?;
-    crate::error::write_file_atomic(&dir.join("run.toml"), format!("# hortbench run manifest (timing run, hortbench bench)\n{toml}").as_bytes())?;
-    crate::error::write_file_atomic(&dir.join("per_sample.csv"), per_sample_csv(&reps, &constants).as_bytes())?;
+    let contents = [format!("# hortbench run manifest (timing run, hortbench bench)\n{toml}"), per_sample_csv(&reps, &constants), json];
+    for (f, text) in FILES.iter().zip(contents) {
+        crate::error::write_file_atomic(&dir.join(f), text.as_bytes())?;
+    }
     Ok(BenchOutcome { dir, reps, summary, threads })
 }
 

@@ -26,10 +26,10 @@ pub struct ReportArgs {
     /// With --paper: the column group the measured rows fill, where the
     /// table has several (obman: pred-hand, gt-hand; ho3d-dexycb: ho3d,
     /// dexycb; mow: ft-obman, multi). Default: the group of the runs' dataset.
-    #[arg(long)]
+    #[arg(long, requires = "paper")]
     pub group: Option<String>,
-    /// Folder of the reported-rows files.
-    #[arg(long, default_value = "reports/paper")]
+    /// Folder of the reported-rows files (with --paper).
+    #[arg(long, default_value = "reports/paper", requires = "paper")]
     pub paper_dir: PathBuf,
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Md)]

@@ -45,6 +45,11 @@ pub struct Layout {
     pub gt_mesh: GtMeshRule,
     /// Folder of `<id>.obj` GT hand meshes, when the layout has one.
     pub mesh_hand_dir: Option<PathBuf>,
+    /// Intrinsics (fx, fy, cx, cy) the official loader hard-codes instead of
+    /// reading annotation fields: ObMan's `obman.py` sets fx = fy = 480,
+    /// cx = cy = 128 (its COCO annotations have no `fx`…`cy`). Annotation
+    /// fields, when a file has them anyway, must agree.
+    pub fixed_intrinsics: Option<[f64; 4]>,
 }
 
 impl Layout {
@@ -156,6 +161,7 @@ fn parse_annotation(path: &Path, i: usize, a: &Value) -> Result<(String, Record)
         id: id.clone(),
         ann_id: id.clone(),
         gt_mesh: PathBuf::new(),
+        gt_mesh_objects: crate::datasets::MeshObjects::All,
         gt_mesh_to_camera: None,
         obj_name,
         obj_transform,
@@ -174,8 +180,9 @@ fn parse_annotation(path: &Path, i: usize, a: &Value) -> Result<(String, Record)
 
 /// Loads the records of the split ids from a dataset in this layout.
 ///
-/// A split id without an annotation, a duplicate annotation id or a malformed
-/// field is an error naming the file and field. Mesh files are only checked
+/// A split id without an annotation or a duplicate annotation id is an
+/// error naming the file and field; a malformed field of one annotation
+/// makes that sample unavailable (reported `invalid` with the field named). Mesh files are only checked
 /// when a sample is scored (a missing mesh is that sample's status).
 pub fn load(root: &Path, layout: &Layout) -> Result<Dataset> {
     let ann_path = layout.annotation_path(root);
@@ -205,7 +212,24 @@ pub fn load(root: &Path, layout: &Layout) -> Result<Dataset> {
     }
     let mut by_id: BTreeMap<String, Record> = BTreeMap::new();
     for (i, a) in anns.iter().enumerate() {
-        let (id, mut rec) = parse_annotation(&ann_path, i, a)?;
+        // A malformed field makes its sample `invalid` (with the error as the
+        // reason), not the whole split; without a readable `id` the
+        // annotation cannot be told apart, and that is an error.
+        let (id, mut rec) = match parse_annotation(&ann_path, i, a) {
+            Ok(x) => x,
+            Err(e) => {
+                let Some(n) = a.get("id").and_then(Value::as_u64) else { return Err(e) };
+                let id = format!("{n:08}");
+                let name = a.get("image_id").and_then(Value::as_u64).and_then(|iid| names.get(&iid).cloned()).unwrap_or_else(|| id.clone());
+                (id.clone(), Record::unavailable(&name, &id, e.to_string()))
+            }
+        };
+        if rec.unavailable.is_some() {
+            if by_id.insert(id.clone(), rec).is_some() {
+                return Err(Error::field(&ann_path, format!("annotations[{i}].id"), format!("duplicate annotation id {id}")));
+            }
+            continue;
+        }
         let image_id = match a.get("image_id") {
             None => id.parse::<u64>().expect("an 8-digit id"),
             Some(v) => v
@@ -228,6 +252,10 @@ pub fn load(root: &Path, layout: &Layout) -> Result<Dataset> {
         let mut rec = by_id.remove(id).ok_or_else(|| {
             Error::format(&split_path, format!("split id {id} has no annotation in {}", ann_path.display()))
         })?;
+        if rec.unavailable.is_some() {
+            records.push(rec);
+            continue;
+        }
         match &layout.gt_mesh {
             GtMeshRule::PerSample(dir) => rec.gt_mesh = root.join(dir).join(format!("{}.obj", rec.id)),
             GtMeshRule::ModelPosed { models_dir, file } => {
@@ -240,6 +268,18 @@ pub fn load(root: &Path, layout: &Layout) -> Result<Dataset> {
             }
         }
         rec.hand_mesh = layout.mesh_hand_dir.as_ref().map(|d| root.join(d).join(format!("{}.obj", rec.id)));
+        if let Some(k) = layout.fixed_intrinsics {
+            match rec.intrinsics {
+                Some(given) if given != k => {
+                    return Err(Error::field(
+                        &ann_path,
+                        format!("annotation {id}.fx/fy/cx/cy"),
+                        format!("{given:?} differ from the {} camera {k:?} the official loader uses", layout.dataset),
+                    ));
+                }
+                _ => rec.intrinsics = Some(k),
+            }
+        }
         records.push(rec);
     }
     records.sort_by(|a, b| a.id.cmp(&b.id));
