@@ -405,6 +405,7 @@ fn run_folder_commands_options_are_honoured_or_refused() {
         witnesses: vec![
             w("paper", &["--paper", "tab2-dexycb"]),
             w("paper-dir", &["--paper-dir", "pp"]),
+            w("group", &["--group", "dexycb"]),
             w("format", &["--format", "tex"]),
             w("out", &["--out", "t.md"]),
         ],
@@ -479,6 +480,24 @@ fn file_and_model_commands_options_are_honoured_or_refused() {
         witnesses: vec![w("out", &["--out", "c2.safetensors"]), w("preset", &["--preset", "full"])],
     });
     check(Scenario {
+        words: &["bench"],
+        setup: model_inputs,
+        base: vec!["--preset", "tiny", "--reps", "1", "--threads", "1", "--out", "b"],
+        witnesses: vec![
+            // The tiny checkpoint does not fit the full preset: refused (a full-size random model would take minutes here).
+            w("preset", &["--preset", "full", "--weights", "w.safetensors"]),
+            w("weights", &["--weights", "w.safetensors"]),
+            w("seed", &["--seed", "3"]),
+            w("reps", &["--reps", "2"]),
+            w("threads", &["--threads", "2"]),
+            w("alpha-mm", &["--alpha-mm", "20"]),
+            w("method", &["--method", "other"]),
+            w("out", &["--out", "b2"]),
+            w("quiet", &["--quiet"]),
+            prior("force", &["--force"]),
+        ],
+    });
+    check(Scenario {
         words: &["model", "info"],
         setup: model_inputs,
         base: vec!["--preset", "tiny"],
@@ -491,7 +510,7 @@ fn file_and_model_commands_options_are_honoured_or_refused() {
 fn every_subcommand_has_a_scenario() {
     let covered = [
         "run", "sweep", "inspect", "splits verify", "validate", "import", "rescore", "merge", "report", "compare", "pictures", "synth", "mesh",
-        "predict", "convert", "model info",
+        "predict", "convert", "model info", "bench",
     ];
     fn leaves(cmd: &clap::Command, prefix: &str, out: &mut Vec<(String, bool)>) {
         for s in cmd.get_subcommands().filter(|s| s.get_name() != "help") {
