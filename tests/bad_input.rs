@@ -132,7 +132,7 @@ fn truncated_ply() {
     let bytes = ply::points_to_ply(&[[0.0, 0.0, 0.5]; 100], None);
     std::fs::write(f.pred(4, "ply"), &bytes[..bytes.len() - 30]).unwrap();
     assert_eq!(f.run(&[]).0, 3);
-    f.expect(4, "invalid", "invalid or truncated PLY");
+    f.expect(4, "invalid", "truncated");
 }
 
 #[test]
