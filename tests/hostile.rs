@@ -129,6 +129,16 @@ fn hostile_sizes_are_refused_within_a_bound() {
         hortbench::formats::hort_json::parse(&bytes).map_err(|e| format!("{}: {e}", p.display()))
     });
 
+    let root = d.join("nested-layout");
+    std::fs::create_dir_all(root.join("splits")).unwrap();
+    std::fs::create_dir_all(root.join("data")).unwrap();
+    std::fs::write(root.join("splits/test.json"), r#"["00000010"]"#).unwrap();
+    let p = root.join("data/synth_test.json");
+    std::fs::write(&p, format!("{{\"annotations\": {}{}}}", "[".repeat(100_000), "]".repeat(100_000))).unwrap();
+    refused("nested annotation JSON", &p, file_bound(&p), "recursion limit", |_| {
+        hortbench::datasets::layout::load(&root, &hortbench::datasets::synth::layout()).map(|_| ()).map_err(|e| e.to_string())
+    });
+
     // npz: members whose declared sizes add up to more than the 1 GiB cap
     // (one deflated 100 MiB member of zeros, copied raw 11 times).
     let p = d.join("bomb.npz");
