@@ -3,8 +3,9 @@
 //! before the reader allocates more than a stated bound. The bound is
 //! measured: this test binary counts the bytes it allocates (a counting
 //! global allocator), and every case must stay under 2 × its file's size
-//! plus 8 MiB — except the two decompressing readers, whose documented caps
-//! are checked instead (npz: 1 GiB in all; checkpoints: 100 × each entry).
+//! plus 8 MiB — the zip bombs too, since their declared sizes are refused
+//! before anything is inflated (npz: 1 GiB in all; checkpoints: 100 × each
+//! entry's compressed size).
 
 use hortbench::formats::pickle::writer::{PyObj, Style, write};
 use std::alloc::{GlobalAlloc, Layout, System};
