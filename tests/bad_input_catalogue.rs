@@ -288,22 +288,6 @@ fn copy_dir(from: &Path, to: &Path) {
     }
 }
 
-fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
-    fn walk(d: &Path, out: &mut Vec<(PathBuf, Vec<u8>)>) {
-        for e in std::fs::read_dir(d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                walk(&p, out);
-            } else {
-                out.push((p.clone(), std::fs::read(&p).unwrap()));
-            }
-        }
-    }
-    let mut v = Vec::new();
-    walk(dir, &mut v);
-    v.sort();
-    v
-}
 
 fn invoke(work: &Path, args: &[&str]) -> std::process::Output {
     std::process::Command::new(common::binary()).current_dir(work).env("HORTBENCH_CACHE_DIR", work.join("cache")).args(args).output().unwrap()
@@ -330,7 +314,7 @@ fn every_bad_input_is_reported_and_nothing_finished_is_lost() {
     for (k, case) in all.iter().enumerate() {
         let work = tmp.path().join(format!("case-{k}"));
         copy_dir(&template, &work);
-        let earlier = snapshot(&work.join("out/synth-test/gt"));
+        let earlier = common::tree(&work.join("out/synth-test/gt"));
         (case.bad)(&work, &ids);
         let o = invoke(&work, &case.args);
         let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
@@ -354,7 +338,7 @@ fn every_bad_input_is_reported_and_nothing_finished_is_lost() {
             },
             _ => {}
         }
-        let now = snapshot(&work.join("out/synth-test/gt"));
+        let now = common::tree(&work.join("out/synth-test/gt"));
         if now.iter().map(|x| &x.0).ne(earlier.iter().map(|x| &x.0)) || now.iter().zip(&earlier).any(|(a, b)| a.1 != b.1) {
             problems.push("the earlier finished run changed".into());
         }

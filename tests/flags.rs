@@ -81,22 +81,6 @@ fn mask_durations(s: &str) -> String {
     out
 }
 
-fn files(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
-    fn walk(base: &Path, d: &Path, out: &mut Vec<(PathBuf, Vec<u8>)>) {
-        for e in std::fs::read_dir(d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                walk(base, &p, out);
-            } else {
-                out.push((p.strip_prefix(base).unwrap().to_path_buf(), std::fs::read(&p).unwrap()));
-            }
-        }
-    }
-    let mut v = Vec::new();
-    walk(dir, dir, &mut v);
-    v.sort();
-    v
-}
 
 fn invoke(work: &Path, words: &[&str], args: &[&str]) -> std::process::Output {
     std::process::Command::new(common::binary())
@@ -143,7 +127,7 @@ fn observe(root: &Path, sc: &Scenario, args: &[&str], prior: bool) -> Observatio
         code: o.status.code(),
         stdout: mask_durations(&String::from_utf8_lossy(&o.stdout)),
         stderr: mask_durations(&String::from_utf8_lossy(&o.stderr)),
-        files: files(&work),
+        files: common::tree(&work),
     }
 }
 
@@ -231,7 +215,7 @@ fn data_and_shards(work: &Path) {
 fn data_broken_gt(work: &Path) {
     data(work);
     let dir = work.join("synth/data/mesh_obj");
-    let last = files(&dir).last().unwrap().0.clone();
+    let last = common::tree(&dir).last().unwrap().0.clone();
     std::fs::write(dir.join(last), "v 0 0 0\nf 1").unwrap();
 }
 

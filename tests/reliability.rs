@@ -20,27 +20,9 @@ fn run(work: &Path, args: &[&str]) -> Output {
     cmd(work, args).output().unwrap()
 }
 
-/// Every file under `dir` (relative path, bytes), sorted.
-fn tree(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
-    fn walk(base: &Path, d: &Path, out: &mut Vec<(PathBuf, Vec<u8>)>) {
-        let Ok(rd) = std::fs::read_dir(d) else { return };
-        for e in rd {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                walk(base, &p, out);
-            } else {
-                out.push((p.strip_prefix(base).unwrap().to_path_buf(), std::fs::read(&p).unwrap()));
-            }
-        }
-    }
-    let mut v = Vec::new();
-    walk(dir, dir, &mut v);
-    v.sort();
-    v
-}
 
 fn same_tree(a: &Path, b: &Path) -> Result<(), String> {
-    let (x, y) = (tree(a), tree(b));
+    let (x, y) = (common::tree(a), common::tree(b));
     let names = |t: &[(PathBuf, Vec<u8>)]| t.iter().map(|e| e.0.display().to_string()).collect::<Vec<_>>();
     if names(&x) != names(&y) {
         return Err(format!("files differ: {:?} vs {:?}", names(&x), names(&y)));
@@ -58,13 +40,40 @@ fn bench(work: &Path, n: usize) {
     hortbench::datasets::synth::generate(&work.join("synth"), 2025, n).unwrap();
 }
 
-/// A deterministic stream of kill delays (an LCG; the seed is in the test name).
-struct Delays(u64);
+/// A deterministic stream of choices (an LCG; the seed is in the test name).
+struct Choices(u64);
 
-impl Delays {
-    fn next_ms(&mut self, max_ms: u64) -> u64 {
+impl Choices {
+    fn below(&mut self, n: u64) -> u64 {
         self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (self.0 >> 33) % max_ms.max(1)
+        (self.0 >> 33) % n.max(1)
+    }
+}
+
+/// When a trial kills the run: by progress, not by the clock (the machine's
+/// load changes how long a run takes).
+#[derive(Debug, Clone, Copy)]
+enum KillAt {
+    /// A few milliseconds after the start (loading, GT sampling).
+    Early(u64),
+    /// Once `n` sample lines are in the stores of the run's methods (appends).
+    Lines(usize),
+    /// Once a method's reports are being written (its per_sample.csv exists).
+    Reports(usize),
+}
+
+fn lines_in_stores(out: &Path) -> usize {
+    ["gt", "gt-noisy", "palm-sphere"]
+        .iter()
+        .map(|m| std::fs::read(out.join(m).join("samples.jsonl")).map(|b| b.iter().filter(|&&c| c == b'\n').count()).unwrap_or(0))
+        .sum()
+}
+
+fn reached(at: KillAt, out: &Path, start: Instant) -> bool {
+    match at {
+        KillAt::Early(ms) => start.elapsed() >= Duration::from_millis(ms),
+        KillAt::Lines(n) => lines_in_stores(out) >= n,
+        KillAt::Reports(k) => out.join(["gt", "gt-noisy", "palm-sphere"][k]).join("per_sample.csv").exists(),
     }
 }
 
@@ -118,34 +127,49 @@ fn twenty_kills_at_seeded_moments_seed_2026_resume_byte_identical() {
     let o = run(&refdir, &RUN);
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
     let full_ms = t.elapsed().as_millis() as u64;
-    let mut delays = Delays(2026);
+    let samples = 8 * 3;
+    let mut choose = Choices(2026);
     let mut problems = Vec::new();
     let mut killed_running = 0;
     for k in 0..20 {
         let work = tmp.path().join(format!("kill-{k}"));
         common_copy(&base, &work);
-        // Kill somewhere in the run: during sampling, an append or the reports.
-        let delay = delays.next_ms(full_ms + full_ms / 5);
+        // During loading and sampling, an append, or the reports.
+        let at = match choose.below(4) {
+            0 => KillAt::Early(5 + choose.below(300)),
+            1 | 2 => KillAt::Lines(1 + choose.below(samples as u64 - 1) as usize),
+            _ => KillAt::Reports(choose.below(3) as usize),
+        };
+        let out = work.join("out/synth-test");
         let mut child = cmd(&work, &RUN).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
-        std::thread::sleep(Duration::from_millis(delay));
-        if child.try_wait().unwrap().is_none() {
+        let start = Instant::now();
+        let mut running = true;
+        while !reached(at, &out, start) {
+            if child.try_wait().unwrap().is_some() {
+                running = false;
+                break;
+            }
+            std::thread::sleep(Duration::from_micros(200));
+        }
+        if running && child.try_wait().unwrap().is_none() {
             killed_running += 1;
         }
         let _ = child.kill(); // SIGKILL
         let _ = child.wait();
+        let delay = format!("{at:?} ({} ms)", start.elapsed().as_millis());
         if let Err(e) = readers_refuse_or_agree(&work, &refdir.join("out")) {
-            problems.push(format!("kill {k} at {delay} ms: {e}"));
+            problems.push(format!("kill {k} at {delay}: {e}"));
         }
         let o = run(&work, &[&RUN[..], &["--resume"]].concat());
         if o.status.code() != Some(0) {
-            problems.push(format!("kill {k} at {delay} ms: resume exit {:?}: {}", o.status.code(), String::from_utf8_lossy(&o.stderr)));
+            problems.push(format!("kill {k} at {delay}: resume exit {:?}: {}", o.status.code(), String::from_utf8_lossy(&o.stderr)));
             continue;
         }
         if let Err(e) = same_tree(&refdir.join("out"), &work.join("out")) {
-            problems.push(format!("kill {k} at {delay} ms: resumed run differs: {e}"));
+            problems.push(format!("kill {k} at {delay}: resumed run differs: {e}"));
         }
     }
-    eprintln!("20 kills (seed 2026) over a {full_ms} ms run; {killed_running} hit the running process");
+    eprintln!("20 kills (seed 2026) of a {full_ms} ms run; {killed_running} hit the running process");
     assert!(problems.is_empty(), "{}", problems.join("\n"));
     assert!(killed_running >= 10, "only {killed_running} of 20 kills hit the run: the run is too short for the test");
 }
@@ -240,7 +264,7 @@ fn unwritable_and_full_disks_give_an_error_and_keep_earlier_results() {
     let Some(_full) = Mount::new(&work.join("small"), "size=400k") else { panic!("tmpfs mounted once, not twice") };
     let o = run(work, &[&["run", "--root", "synth", "--predictor", "gt", "--out", "small/out", "--no-gt-cache"][..], &small].concat());
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
-    let earlier = tree(&work.join("small/out/synth-test/gt"));
+    let earlier = common::tree(&work.join("small/out/synth-test/gt"));
     // Fill the disk, then free half of what a run writes: the next run
     // starts, and its writes fail midway.
     let run_bytes: u64 = earlier.iter().map(|e| e.1.len() as u64).sum();
@@ -257,6 +281,6 @@ fn unwritable_and_full_disks_give_an_error_and_keep_earlier_results() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("No space left on device") && err.contains("small/out"), "{err}");
-    assert!(tree(&work.join("small/out/synth-test/gt")) == earlier, "the earlier run changed");
+    assert!(common::tree(&work.join("small/out/synth-test/gt")) == earlier, "the earlier run changed");
     assert!(!work.join("small/out/synth-test/gt-noisy/summary.json").exists(), "no finished-looking folder");
 }

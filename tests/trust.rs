@@ -8,7 +8,7 @@ mod common;
 use common::{cell, hortbench, read};
 use hortbench::formats::npy;
 use hortbench::model::hort::{Checkpoint, HortConfig};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::Output;
 
 /// A synth benchmark of `n` samples with one camera-frame `.npy` prediction
@@ -73,24 +73,6 @@ fn col(csv: &str, name: &str) -> Vec<String> {
     rows.into_iter().map(|r| r[i].clone()).collect()
 }
 
-/// Every file under `dir` with its bytes, sorted by path.
-fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
-    fn walk(d: &Path, out: &mut Vec<(PathBuf, Vec<u8>)>) {
-        let Ok(rd) = std::fs::read_dir(d) else { return };
-        for e in rd {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                walk(&p, out);
-            } else {
-                out.push((p.clone(), std::fs::read(&p).unwrap()));
-            }
-        }
-    }
-    let mut v = Vec::new();
-    walk(dir, &mut v);
-    v.sort();
-    v
-}
 
 /// Asserts two snapshots are equal, naming the files that differ (not their bytes).
 #[track_caller]
@@ -353,19 +335,19 @@ fn a_folder_holding_results_is_not_replaced_without_force() {
     let b = bench(3);
     assert_eq!(code(&b.run("out", &b.files())), 0);
     let dir = b.path("out/synth-test/m");
-    let before = snapshot(&dir);
+    let before = common::tree(&dir);
     // Re-running without --resume, with the same or another configuration.
     for extra in [&[][..], &["--seed", "3"][..]] {
         let o = b.run("out", &[&b.files()[..], extra].concat());
         assert_eq!(code(&o), 2, "{}", stderr(&o));
         assert!(stderr(&o).contains("--resume") && stderr(&o).contains("--force"), "{}", stderr(&o));
-        assert_same(&snapshot(&dir), &before, "nothing was written");
+        assert_same(&common::tree(&dir), &before, "nothing was written");
     }
     // --resume with a changed configuration names the field and both values.
     let o = b.run("out", &[&b.files()[..], &["--resume", "--seed", "3"]].concat());
     assert_eq!(code(&o), 2);
     assert!(stderr(&o).contains("eval.seed 0 vs 3"), "{}", stderr(&o));
-    assert_same(&snapshot(&dir), &before, "unchanged");
+    assert_same(&common::tree(&dir), &before, "unchanged");
     // A second method of the same name (another folder of predictions).
     let other = b.path("other");
     std::fs::create_dir_all(&other).unwrap();
@@ -375,7 +357,7 @@ fn a_folder_holding_results_is_not_replaced_without_force() {
     }
     let o = b.run("out", &["--predictions", other.to_str().unwrap(), "--method", "m"]);
     assert_eq!(code(&o), 2);
-    assert_same(&snapshot(&dir), &before, "unchanged");
+    assert_same(&common::tree(&dir), &before, "unchanged");
     // --force replaces it.
     let o = b.run("out", &[&b.files()[..], &["--force", "--seed", "3"]].concat());
     assert_eq!(code(&o), 0, "{}", stderr(&o));
@@ -409,11 +391,11 @@ fn a_bad_events_path_writes_nothing() {
     let b = bench(3);
     assert_eq!(code(&b.run("out", &b.files())), 0);
     let dir = b.path("out/synth-test/m");
-    let before = snapshot(&dir);
+    let before = common::tree(&dir);
     for extra in [&[][..], &["--resume"][..], &["--force"][..]] {
         let o = b.run("out", &[&b.files()[..], extra, &["--events", "/nonexistent/dir/events.jsonl"]].concat());
         assert_eq!(code(&o), 2, "{extra:?}");
-        assert_same(&snapshot(&dir), &before, &format!("{extra:?}: the kept results are untouched"));
+        assert_same(&common::tree(&dir), &before, &format!("{extra:?}: the kept results are untouched"));
     }
     // Nor is a new run folder created.
     let o = b.run("fresh", &[&b.files()[..], &["--events", "/nonexistent/dir/events.jsonl"]].concat());
@@ -432,13 +414,13 @@ fn merge_does_not_overwrite_a_run() {
     let merged = b.path("merged");
     let merge = |extra: &[&str]| hortbench(&[&["merge", &shards[0], &shards[1], "--out", merged.to_str().unwrap()][..], extra].concat());
     assert_eq!(code(&merge(&[])), 0);
-    let before = snapshot(&merged);
+    let before = common::tree(&merged);
     let o = merge(&[]);
     assert_eq!(code(&o), 2);
     assert!(stderr(&o).contains("--force"), "{}", stderr(&o));
-    assert_same(&snapshot(&merged), &before, "unchanged");
+    assert_same(&common::tree(&merged), &before, "unchanged");
     assert_eq!(code(&merge(&["--force"])), 0);
-    assert_same(&snapshot(&merged), &before, "the same shards merge to the same bytes");
+    assert_same(&common::tree(&merged), &before, "the same shards merge to the same bytes");
     // A <dataset>-<split> folder instead of a method folder says which to pass.
     let o = hortbench(&["merge", &b.path("out/synth-test-shard-0-of-2").display().to_string(), &shards[1], "--out", b.path("m2").to_str().unwrap()]);
     assert_eq!(code(&o), 2);

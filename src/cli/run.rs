@@ -10,7 +10,7 @@ use crate::placement::PlacementOptions;
 use crate::predictors::builtin::{BuiltinOptions, NAMES};
 use crate::predictors::files::FilePredictions;
 use crate::predictors::{Predictor, by_name};
-use crate::report::manifest::{DatasetInfo, Manifest, MethodInfo, config_hash, protocol_of};
+use crate::report::manifest::{DatasetInfo, Manifest, MethodInfo};
 use crate::report::run_dir::{self, WriteMode};
 use crate::report::store::{self, Appender};
 use crate::report::jsonl::LiveEvents;
@@ -702,27 +702,13 @@ pub fn execute(a: &RunArgs) -> Result<RunOutcome> {
         None => a.output.out.join(format!("{}-{}", dataset.name, dataset.split)),
         Some(s) => a.output.out.join(format!("{}-{}-shard-{}-of-{}", dataset.name, dataset.split, s.index, s.count)),
     };
-    let mut manifests = Vec::new();
-    for p in &preds {
-        let method = MethodInfo { name: p.name(), params: p.params() };
-        let hash = config_hash(&cfg, &method, &dinfo);
-        let extra = p.extra_ids(&split_ids);
-        manifests.push((
-            base.join(&method.name),
-            Manifest {
-                hortbench_version: crate::VERSION.into(),
-                git_revision: crate::GIT_REVISION.into(),
-                config_hash: hash,
-                eval: cfg.clone(),
-                fscore_thresholds_mm: thresholds.iter().map(|&t| t as f64 / 1000.0).collect(),
-                method,
-                dataset: dinfo.clone(),
-                protocol: protocol_of(&cfg),
-                extra_predictions: extra,
-                shard,
-            },
-        ));
-    }
+    let manifests: Vec<(PathBuf, Manifest)> = preds
+        .iter()
+        .map(|p| {
+            let method = MethodInfo { name: p.name(), params: p.params() };
+            (base.join(&method.name), Manifest::new(&cfg, &thresholds, method, &dinfo, p.extra_ids(&split_ids), shard))
+        })
+        .collect();
     // Everything that can be checked is checked before anything is written.
     let plans = run_dir::plan_all(&manifests, a.output.write_mode())?;
     let events_writer: Option<(Box<dyn std::io::Write + Send>, String)> = match &a.events {

@@ -16,7 +16,7 @@ use crate::datasets::synth_hand::SynthMano;
 use crate::eval::{Job, SampleFailure, SampleResult, Status, evaluate_with_inputs};
 use crate::metrics::Metric;
 use crate::predictors::Predictor;
-use crate::report::manifest::{Manifest, MethodInfo, config_hash, protocol_of};
+use crate::report::manifest::{Manifest, MethodInfo};
 use crate::report::run_dir;
 use crate::report::store::{self, Appender};
 use crate::report::{RunReport, write_run_dir};
@@ -173,23 +173,8 @@ pub fn execute(a: &SweepArgs) -> Result<SweepOutcome> {
             params.insert("sweep_noise_unit".into(), spec.unit.as_str().into());
             params.insert("sweep_hand_model".into(), model.id());
             let method = MethodInfo { name: p.name(), params };
-            let hash = config_hash(&cfg, &method, &dinfo);
             let dir = base.join("cells").join(cell_name(spec)).join(&method.name);
-            cells_planned.push((
-                dir,
-                Manifest {
-                    hortbench_version: crate::VERSION.into(),
-                    git_revision: crate::GIT_REVISION.into(),
-                    config_hash: hash,
-                    eval: cfg.clone(),
-                    fscore_thresholds_mm: thresholds.iter().map(|&t| t as f64 / 1000.0).collect(),
-                    method,
-                    dataset: dinfo.clone(),
-                    protocol: protocol_of(&cfg),
-                    extra_predictions: Vec::new(),
-                    shard: None,
-                },
-            ));
+            cells_planned.push((dir, Manifest::new(&cfg, &thresholds, method, &dinfo, Vec::new(), None)));
         }
     }
     // Every cell is checked before any is written; a finished sweep's own

@@ -39,6 +39,25 @@ pub struct Manifest {
     pub shard: Option<ShardInfo>,
 }
 
+impl Manifest {
+    /// The manifest of a run of `method` on `dataset` under `eval`: this
+    /// build's version, the config hash, the protocol in words.
+    pub fn new(eval: &EvalConfig, thresholds_um: &[u32], method: MethodInfo, dataset: &DatasetInfo, extra_predictions: Vec<String>, shard: Option<ShardInfo>) -> Manifest {
+        Manifest {
+            hortbench_version: crate::VERSION.into(),
+            git_revision: crate::GIT_REVISION.into(),
+            config_hash: config_hash(eval, &method, dataset),
+            eval: eval.clone(),
+            fscore_thresholds_mm: thresholds_um.iter().map(|&t| t as f64 / 1000.0).collect(),
+            method,
+            dataset: dataset.clone(),
+            protocol: protocol_of(eval),
+            extra_predictions,
+            shard,
+        }
+    }
+}
+
 /// Which slice of the split a sharded run scored: the split ids sorted, the
 /// ids at positions p with p mod `count` = `index` (0-based).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
