@@ -24,6 +24,14 @@ fn check_shape(bytes: &[u8]) -> std::result::Result<(), String> {
         _ => return Ok(()),
     };
     let header = String::from_utf8_lossy(&bytes[start..bytes.len().min(start.saturating_add(len))]);
+    // npyz parses the header with a grammar that backtracks exponentially on
+    // nested brackets (found by fuzzing: 150 bytes of `{{{{…` took over 10 s).
+    // A point cloud's header is one flat dict with a shape tuple; anything
+    // else (structured dtypes included) is refused before npyz sees it.
+    let count = |c: char| header.matches(c).count();
+    if count('{') != 1 || count('}') != 1 || count('(') > 1 || count(')') > 1 || count('[') > 0 || count(']') > 0 {
+        return Err("invalid .npy: the header is not a flat dict of descr, fortran_order and shape (nested or structured headers are not point clouds)".into());
+    }
     let Some(at) = header.find("'shape'").or_else(|| header.find("\"shape\"")) else { return Ok(()) };
     let rest = &header[at..];
     let (Some(open), Some(close)) = (rest.find('('), rest.find(')')) else { return Ok(()) };
@@ -99,6 +107,23 @@ mod size_tests {
         let e = super::parse_points(&npy("(1000000000000, 3)", 24)).unwrap_err();
         assert!(e.contains("1000000000000 rows"), "{e}");
         assert!(super::parse_points(&npy("(18446744073709551615, 3)", 0)).is_err());
+    }
+
+    /// Regression (fuzzing, target `npy`): nested braces in the header made
+    /// npyz's grammar backtrack for over 10 s on a 150-byte input.
+    #[test]
+    fn a_nested_header_is_refused_at_once() {
+        let mut h = "{';descr': '<f4', {{{{{{{{{{{{{{{{{{'fortran_order': Fals/e, 'shape': (4, 3), }`".to_string();
+        while (10 + h.len() + 1) % 64 != 0 {
+            h.push(' ');
+        }
+        h.push('\n');
+        let mut b = b"\x93NUMPY\x01\x00".to_vec();
+        b.extend((h.len() as u16).to_le_bytes());
+        b.extend(h.as_bytes());
+        b.extend([0u8; 48]);
+        let e = super::parse_points(&b).unwrap_err();
+        assert!(e.contains("not a flat dict"), "{e}");
     }
 }
 
